@@ -1,0 +1,175 @@
+//! `dem-cli`: runs and checks scene files. Thin over `dem-core`: parses arguments, loads the scene,
+//! drives the `Simulation`, writes output and reports errors (exit 2 for bad input, 1 for a failed run).
+
+use clap::{Parser, Subcommand};
+use dem_core::output::H5mdWriter;
+use dem_core::{Scene, Simulation};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(name = "dem-cli", version, about = "Granular dynamics with the soft-sphere discrete element method")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene and write its trajectory.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory (default: out/<scene stem>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene key, e.g. --set simulation.dt=1e-6 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar and no summary.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene and print what the engine derives from it.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Override a scene key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Check { scene, set } => match Scene::load(&scene, &set) {
+            Ok(s) => {
+                print_check(&s);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprint!("{e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Run { scene, out, set, threads, quiet } => run(&scene, out, &set, threads, quiet),
+    }
+}
+
+fn print_check(s: &Scene) {
+    let sim = Simulation::new(s);
+    let steps = (s.duration / s.dt).round() as u64;
+    println!("scene            {}", s.file);
+    println!("particles        {}", s.particles.len());
+    println!("materials        {}", s.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "));
+    println!("walls            {}", s.walls.len());
+    println!("contact model    {}", sim.kernel_name());
+    println!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
+    println!(
+        "dt               {:.4e} s ({}; {:.1} steps per contact)",
+        s.dt,
+        if s.dt_auto { format!("auto, {} of t_c", s.dt_fraction) } else { "fixed".into() },
+        s.contact_time.t_c / s.dt
+    );
+    println!("steps            {steps} over {} s", s.duration);
+    println!("frames           {}", (s.duration / s.output.interval).floor() as u64 + 1);
+    println!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
+}
+
+fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool) -> ExitCode {
+    if let Some(t) = threads {
+        if t == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t).build_global() {
+            eprintln!("error: cannot start {t} threads: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    let scene = match Scene::load(path, set) {
+        Ok(s) => s,
+        Err(e) => {
+            eprint!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        eprintln!("error: cannot create the output directory {}: {e}", dir.display());
+        return ExitCode::from(2);
+    }
+    let h5 = dir.join(format!("{stem}.h5"));
+    let mut sim = Simulation::new(&scene);
+    let mut writer = match H5mdWriter::create(&h5, &sim, &scene.source) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("error: cannot write the output: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let total = (scene.duration / scene.dt).round() as u64;
+    let every = ((scene.output.interval / scene.dt).round() as u64).max(1);
+    let bar = if quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr_with_hz(4));
+        b.set_style(
+            ProgressStyle::with_template("{bar:30} t = {msg} s  {human_pos}/{human_len} steps  {per_sec}  ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let mut stepping = Duration::ZERO;
+    let write = |w: &mut H5mdWriter, sim: &Simulation| w.write_frame(sim, &sim.observe());
+    if let Err(e) = write(&mut writer, &sim) {
+        eprintln!("error: {e}");
+        return ExitCode::from(1);
+    }
+    while sim.step_count < total {
+        let chunk = (every - sim.step_count % every).min(total - sim.step_count);
+        let t0 = Instant::now();
+        let res = sim.steps(chunk);
+        stepping += t0.elapsed();
+        if let Err(e) = res {
+            bar.abandon();
+            eprintln!("error: {e}");
+            eprintln!("{} frames were written to {} before the failure", writer.frames(), h5.display());
+            return ExitCode::from(1);
+        }
+        if sim.step_count % every == 0 || sim.step_count == total {
+            if let Err(e) = write(&mut writer, &sim) {
+                bar.abandon();
+                eprintln!("error: {e}");
+                return ExitCode::from(1);
+            }
+        }
+        bar.set_position(sim.step_count);
+        bar.set_message(format!("{:.4e}", sim.time));
+    }
+    bar.finish_and_clear();
+    if !quiet {
+        let ps = (sim.particles.len() as f64 * total as f64).max(1.0);
+        println!(
+            "{}: {} particles, {} steps (t = {:.4e} s) in {:.2} s stepping, {:.4} us per particle-step, {} threads; {} frames -> {}",
+            scene.file,
+            sim.particles.len(),
+            total,
+            sim.time,
+            stepping.as_secs_f64(),
+            stepping.as_secs_f64() * 1e6 / ps,
+            rayon::current_num_threads(),
+            writer.frames(),
+            h5.display()
+        );
+    }
+    ExitCode::SUCCESS
+}

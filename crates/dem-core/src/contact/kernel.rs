@@ -1,0 +1,385 @@
+//! The contact kernel: every pair and wall contact of one step, monomorphised per law combination.
+
+use super::laws::*;
+use crate::domain::Domain;
+use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
+use crate::neighbor::{NeighborList, OldList};
+use crate::state::V3;
+use crate::walls::Wall;
+use rayon::prelude::*;
+
+/// Particles per parallel task.
+const CHUNK: usize = 1024;
+
+/// What the force pass reads.
+pub struct ForceCtx<'a> {
+    /// Positions at the force time.
+    pub pos: &'a [V3],
+    /// Velocities used by the dashpots and springs (the predicted full-step velocities).
+    pub vel: &'a [V3],
+    /// Angular velocities, likewise.
+    pub omega: &'a [V3],
+    /// Radii.
+    pub radius: &'a [f64],
+    /// Masses.
+    pub mass: &'a [f64],
+    /// Material indices.
+    pub material: &'a [u32],
+    /// The neighbour list (current).
+    pub nl: &'a NeighborList,
+    /// Walls.
+    pub walls: &'a [Wall],
+    /// Periodic box.
+    pub domain: &'a Domain,
+    /// Pair parameters.
+    pub table: &'a PairTable,
+    /// Uniform gravity, m/s^2.
+    pub gravity: V3,
+    /// Step, s.
+    pub dt: f64,
+    /// Time of the force evaluation, s.
+    pub t: f64,
+}
+
+/// One contact, for diagnostics and the Python `contacts()`.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactRecord {
+    /// Particle slot p.
+    pub i: u32,
+    /// Partner slot n, or the wall index when `wall` is true.
+    pub j: u32,
+    /// True for a wall contact.
+    pub wall: bool,
+    /// Overlap, m.
+    pub overlap: f64,
+    /// Force on p, N.
+    pub force: V3,
+    /// Elastic energy of the contact, J.
+    pub energy: f64,
+}
+
+/// The per-scene contact kernel behind one virtual call per step.
+pub trait StepKernel: Send + Sync {
+    /// Computes the total force and torque on every particle (contacts, walls, gravity).
+    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3]);
+    /// Carries contact history over a neighbour-list rebuild.
+    fn carry_history(&mut self, nl: &NeighborList, old: &OldList);
+    /// Every current contact with its force and elastic energy (no state is changed).
+    fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord>;
+    /// The law combination, e.g. "hooke + tangential spring".
+    fn describe(&self) -> String;
+    /// Bytes of history per pair entry.
+    fn history_bytes(&self) -> usize;
+}
+
+#[derive(Clone, Copy, Default)]
+struct PairOut {
+    f: V3,
+    ti: V3,
+    tj: V3,
+}
+
+type Hist<T, R, W> = (<T as Tangential>::History, <R as Rolling>::History, <W as Twisting>::History);
+
+#[derive(Clone, Copy)]
+struct Laws<N, T, R, W> {
+    normal: N,
+    tan: T,
+    roll: R,
+    twist: W,
+}
+
+struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
+    laws: Laws<N, T, R, W>,
+    names: [&'static str; 4],
+    pair_hist: Vec<Hist<T, R, W>>,
+    pair_out: Vec<PairOut>,
+    touch: Vec<bool>,
+    wall_hist: Vec<Hist<T, R, W>>,
+}
+
+/// Result of one contact evaluation on p: force, torque on p, torque on n.
+struct Out {
+    f: V3,
+    tp: V3,
+    tn: V3,
+    energy: f64,
+}
+
+impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
+    /// One contact: the laws of `docs/physics.md` between p and n (or a wall point).
+    /// `l_p`, `l_n` are the moment arms to the contact point; torques follow
+    /// M_p = -l_p (n x F_T) + M_roll + M_twist and M_n = -l_n (n x F_T) - M_roll - M_twist.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn contact(
+        &self,
+        n: V3,
+        x: f64,
+        l_p: f64,
+        l_n: f64,
+        dv: V3,
+        w_p: V3,
+        w_n: V3,
+        r_eff: f64,
+        mu: f64,
+        dt: f64,
+        h: &mut Hist<T, R, W>,
+        p: &PairParams,
+        want_energy: bool,
+    ) -> Out {
+        let u = dv + n.cross(&w_p) * l_p + n.cross(&w_n) * l_n;
+        let vn = u.dot(&n);
+        let u_t = u - n * vn;
+        let nf = self.normal.force(x, vn, r_eff, mu, p);
+        let g = Geom { n, overlap: x, u, w_rel: w_p - w_n, r_eff, mu, dt };
+        let ft = self.tan.force(&g, u_t, &nf, &mut h.0, p);
+        let m = self.roll.torque(&g, &nf, &mut h.1, p) + self.twist.torque(&g, &nf, &mut h.2, p);
+        let nxft = n.cross(&ft);
+        let energy = if want_energy {
+            self.normal.energy(x, r_eff, p)
+                + self.tan.energy(&h.0, &nf)
+                + self.roll.energy(&h.1, &g, &nf, p)
+                + self.twist.energy(&h.2, &g, &nf, p)
+        } else {
+            0.0
+        };
+        Out { f: n * nf.f + ft, tp: m - nxft * l_p, tn: -m - nxft * l_n, energy }
+    }
+
+    /// Pair i-j geometry: `Some((n, overlap, l_p, l_n))` when touching.
+    #[inline(always)]
+    fn pair_geom(ctx: &ForceCtx, i: usize, j: usize) -> Option<(V3, f64, f64, f64)> {
+        let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
+        let r2 = d.norm_squared();
+        let rs = ctx.radius[i] + ctx.radius[j];
+        if r2 >= rs * rs {
+            return None;
+        }
+        let dist = r2.sqrt();
+        let n = if dist > 0.0 { d / dist } else { V3::z() };
+        let x = rs - dist;
+        Some((n, x, ctx.radius[i] - 0.5 * x, ctx.radius[j] - 0.5 * x))
+    }
+
+    #[inline(always)]
+    fn pair(&self, ctx: &ForceCtx, i: usize, j: usize, g: (V3, f64, f64, f64), h: &mut Hist<T, R, W>, e: bool) -> Out {
+        let (n, x, l_p, l_n) = g;
+        let (mi, mj) = (ctx.mass[i], ctx.mass[j]);
+        let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
+        let p = ctx.table.get(ctx.material[i], ctx.material[j]);
+        self.contact(
+            n,
+            x,
+            l_p,
+            l_n,
+            ctx.vel[i] - ctx.vel[j],
+            ctx.omega[i],
+            ctx.omega[j],
+            ri * rj / (ri + rj),
+            mi * mj / (mi + mj),
+            ctx.dt,
+            h,
+            p,
+            e,
+        )
+    }
+
+    #[inline(always)]
+    fn wall(&self, ctx: &ForceCtx, i: usize, wall: &Wall, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
+        let r = ctx.radius[i];
+        let Some(sp) = wall.closest(&ctx.pos[i], ctx.t, r) else {
+            *h = Default::default();
+            return None;
+        };
+        let x = r - sp.dist;
+        let p = ctx.table.get(ctx.material[i], wall.material.unwrap_or(ctx.material[i]));
+        let dv = ctx.vel[i] - wall.velocity_at(&sp.point, ctx.t);
+        let out = self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin(), r, ctx.mass[i], ctx.dt, h, p, e);
+        Some((out, x))
+    }
+}
+
+impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
+    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3]) {
+        let n = ctx.pos.len();
+        let nl = ctx.nl;
+        let m = nl.nbr.len();
+        self.pair_hist.resize(m, Default::default());
+        self.pair_out.resize(m, PairOut::default());
+        self.touch.resize(m, false);
+        let nw = ctx.walls.len();
+        self.wall_hist.resize(n * nw, Default::default());
+
+        // Pass 1, over pairs: each task owns the entries of a block of particles.
+        let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
+        let (mut hr, mut or, mut tr) = (&mut self.pair_hist[..], &mut self.pair_out[..], &mut self.touch[..]);
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let len = (nl.start[c1] - nl.start[c0]) as usize;
+            let (h, h2) = std::mem::take(&mut hr).split_at_mut(len);
+            let (o, o2) = std::mem::take(&mut or).split_at_mut(len);
+            let (t, t2) = std::mem::take(&mut tr).split_at_mut(len);
+            (hr, or, tr) = (h2, o2, t2);
+            tasks.push((c0, c1, h, o, t));
+        }
+        let k = self.laws;
+        tasks.into_par_iter().for_each(|(c0, c1, h, o, t)| {
+            let base = nl.start[c0] as usize;
+            for i in c0..c1 {
+                for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                    let j = nl.nbr[e] as usize;
+                    let kk = e - base;
+                    match Laws::<N, T, R, W>::pair_geom(ctx, i, j) {
+                        None => {
+                            h[kk] = Default::default();
+                            t[kk] = false;
+                        }
+                        Some(g) => {
+                            let out = k.pair(ctx, i, j, g, &mut h[kk], false);
+                            o[kk] = PairOut { f: out.f, ti: out.tp, tj: out.tn };
+                            t[kk] = true;
+                        }
+                    }
+                }
+            }
+        });
+
+        // Pass 2, over particles: gravity, walls, then the pair sums in a fixed order.
+        let (out, touch) = (&self.pair_out, &self.touch);
+        let wall_hist = &mut self.wall_hist;
+        let walls = ctx.walls;
+        let body = |i: usize, f: &mut V3, tq: &mut V3, wh: &mut [Hist<T, R, W>]| {
+            let mut fi = ctx.gravity * ctx.mass[i];
+            let mut ti = V3::zeros();
+            for (w, wall) in walls.iter().enumerate() {
+                if let Some((o, _)) = k.wall(ctx, i, wall, &mut wh[w], false) {
+                    fi += o.f;
+                    ti += o.tp;
+                }
+            }
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                if touch[e] {
+                    fi += out[e].f;
+                    ti += out[e].ti;
+                }
+            }
+            for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
+                let e = nl.rev_entry[r] as usize;
+                if touch[e] {
+                    fi -= out[e].f;
+                    ti += out[e].tj;
+                }
+            }
+            *f = fi;
+            *tq = ti;
+        };
+        if nw == 0 {
+            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, tq))| {
+                body(i, f, tq, &mut [])
+            });
+        } else {
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .zip(wall_hist.par_chunks_mut(nw))
+                .enumerate()
+                .with_min_len(CHUNK)
+                .for_each(|(i, ((f, tq), wh))| body(i, f, tq, wh));
+        }
+    }
+
+    fn carry_history(&mut self, nl: &NeighborList, old: &OldList) {
+        if std::mem::size_of::<Hist<T, R, W>>() == 0 {
+            return;
+        }
+        let map = nl.carry_map(old);
+        let prev = std::mem::take(&mut self.pair_hist);
+        self.pair_hist = map
+            .iter()
+            .map(|&a| if a == u32::MAX { Default::default() } else { prev[a as usize] })
+            .collect();
+        self.pair_out.clear();
+        self.touch.clear();
+    }
+
+    fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord> {
+        let diag = ForceCtx { dt: 0.0, ..*ctx };
+        let mut v = Vec::new();
+        let n = ctx.pos.len();
+        for i in 0..n {
+            for e in ctx.nl.start[i] as usize..ctx.nl.start[i + 1] as usize {
+                let j = ctx.nl.nbr[e] as usize;
+                if let Some(g) = Laws::<N, T, R, W>::pair_geom(ctx, i, j) {
+                    let mut h = self.pair_hist.get(e).copied().unwrap_or_default();
+                    let o = self.laws.pair(&diag, i, j, g, &mut h, true);
+                    v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
+                }
+            }
+            for (w, wall) in ctx.walls.iter().enumerate() {
+                let mut h = self.wall_hist.get(i * ctx.walls.len() + w).copied().unwrap_or_default();
+                if let Some((o, x)) = self.laws.wall(&diag, i, wall, &mut h, true) {
+                    v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
+                }
+            }
+        }
+        v
+    }
+
+    fn describe(&self) -> String {
+        self.names.iter().filter(|s| !s.is_empty()).cloned().collect::<Vec<_>>().join(" + ")
+    }
+
+    fn history_bytes(&self) -> usize {
+        std::mem::size_of::<Hist<T, R, W>>()
+    }
+}
+
+/// Builds the kernel for one scene: one monomorphised combination of laws, chosen here once.
+/// `tangential` is `None` for a frictionless scene.
+pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bool, twisting: bool) -> Box<dyn StepKernel> {
+    fn mk<N: Normal, T: Tangential, R: Rolling, W: Twisting>(
+        n: N,
+        t: T,
+        r: R,
+        w: W,
+        names: [&'static str; 4],
+    ) -> Box<dyn StepKernel> {
+        Box::new(Kernel {
+            laws: Laws { normal: n, tan: t, roll: r, twist: w },
+            names,
+            pair_hist: vec![],
+            pair_out: vec![],
+            touch: vec![],
+            wall_hist: vec![],
+        })
+    }
+    macro_rules! pick {
+        ($n:expr, $nn:expr) => {
+            match (tangential, rolling, twisting) {
+                (None, false, false) => mk($n, Off, Off, Off, [$nn, "", "", ""]),
+                (None, true, false) => mk($n, Off, RollingSpring, Off, [$nn, "", "rolling spring", ""]),
+                (None, false, true) => mk($n, Off, Off, TwistingSpring, [$nn, "", "", "twisting spring"]),
+                (None, true, true) => mk($n, Off, RollingSpring, TwistingSpring, [$nn, "", "rolling spring", "twisting spring"]),
+                (Some(o), false, false) => mk($n, TangentialSpring { overflow: o }, Off, Off, [$nn, "tangential spring", "", ""]),
+                (Some(o), true, false) => {
+                    mk($n, TangentialSpring { overflow: o }, RollingSpring, Off, [$nn, "tangential spring", "rolling spring", ""])
+                }
+                (Some(o), false, true) => {
+                    mk($n, TangentialSpring { overflow: o }, Off, TwistingSpring, [$nn, "tangential spring", "", "twisting spring"])
+                }
+                (Some(o), true, true) => mk(
+                    $n,
+                    TangentialSpring { overflow: o },
+                    RollingSpring,
+                    TwistingSpring,
+                    [$nn, "tangential spring", "rolling spring", "twisting spring"],
+                ),
+            }
+        };
+    }
+    match normal {
+        NormalLaw::Hooke => pick!(Hooke, "hooke"),
+        NormalLaw::Hertz => pick!(Hertz, "hertz"),
+    }
+}

@@ -1,0 +1,66 @@
+//! Diagnostics: energies, contact counts, overlaps, momenta. Sums run in a fixed order so they are
+//! bit-identical for any thread count.
+
+use crate::state::V3;
+use crate::Simulation;
+
+/// Observables of one frame (SI units).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Observables {
+    /// Step count.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// sum 1/2 m v^2, J.
+    pub kinetic: f64,
+    /// sum 1/2 I w^2, J.
+    pub rotational: f64,
+    /// Gravitational energy: for uniform gravity sum -m g.r (zero at the origin), J.
+    pub potential: f64,
+    /// Energy in contact springs (normal, tangential, rolling, twisting), J.
+    pub elastic: f64,
+    /// Number of contacts (pairs and walls).
+    pub contacts: u64,
+    /// Largest overlap, m.
+    pub max_overlap: f64,
+    /// Number of particles.
+    pub particles: u64,
+}
+
+impl Observables {
+    /// Kinetic + rotational + potential + elastic, J.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.rotational + self.potential + self.elastic
+    }
+}
+
+impl Simulation {
+    /// Computes the observables of the current state.
+    pub fn observe(&self) -> Observables {
+        let p = &self.particles;
+        let mut o = Observables { step: self.step_count, time: self.time, particles: p.len() as u64, ..Default::default() };
+        for i in 0..p.len() {
+            o.kinetic += 0.5 * p.mass[i] * p.vel[i].norm_squared();
+            o.rotational += 0.5 * p.inertia[i] * p.omega[i].norm_squared();
+            o.potential -= p.mass[i] * self.gravity.dot(&p.pos[i]);
+        }
+        for c in self.contacts() {
+            o.contacts += 1;
+            o.elastic += c.energy;
+            o.max_overlap = o.max_overlap.max(c.overlap);
+        }
+        o
+    }
+
+    /// Total linear momentum, kg m/s.
+    pub fn linear_momentum(&self) -> V3 {
+        let p = &self.particles;
+        (0..p.len()).fold(V3::zeros(), |acc, i| acc + p.vel[i] * p.mass[i])
+    }
+
+    /// Total angular momentum about the origin (orbital + spin), kg m^2/s.
+    pub fn angular_momentum(&self) -> V3 {
+        let p = &self.particles;
+        (0..p.len()).fold(V3::zeros(), |acc, i| acc + p.pos[i].cross(&(p.vel[i] * p.mass[i])) + p.omega[i] * p.inertia[i])
+    }
+}

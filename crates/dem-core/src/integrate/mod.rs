@@ -1,0 +1,3 @@
+//! Time integrators. `ss`: the soft-sphere leapfrog (kick-drift-kick).
+
+pub mod ss;

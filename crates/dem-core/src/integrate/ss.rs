@@ -1,0 +1,62 @@
+//! Leapfrog kick-drift-kick for translation and spin (the soft-sphere integrator).
+//!
+//! One step from (x_n, v_n, F_n):
+//!   v_{n+1/2} = v_n + F_n / m dt/2,   x_{n+1} = x_n + v_{n+1/2} dt      ([`kick_drift`])
+//!   F_{n+1} = F(x_{n+1}, v*)                                           (the contact kernel)
+//!   v_{n+1} = v_{n+1/2} + F_{n+1} / m dt/2                             ([`kick`])
+//! and likewise for w with torque / I. The dashpots see v* = v_{n+1/2} + F_n / m dt/2, a prediction
+//! of v_{n+1} that makes the damping second order in dt ([`crate::scene::DampingVelocity`]).
+
+use crate::domain::Domain;
+use crate::state::{Particles, V3};
+use rayon::prelude::*;
+
+const MIN_LEN: usize = 4096;
+
+/// First half kick and drift; fills the predicted velocities `vp`, `wp` used by the force pass.
+pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3]) {
+    let h = 0.5 * dt;
+    let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
+    p.pos
+        .par_iter_mut()
+        .zip(p.vel.par_iter_mut())
+        .zip(p.omega.par_iter_mut())
+        .zip(vp.par_iter_mut())
+        .zip(wp.par_iter_mut())
+        .enumerate()
+        .with_min_len(MIN_LEN)
+        .for_each(|(i, ((((x, v), w), vp), wp))| {
+            let dv = force[i] * (h / mass[i]);
+            let dw = torque[i] * (h / inertia[i]);
+            *v += dv;
+            *w += dw;
+            *x += *v * dt;
+            domain.wrap(x);
+            if predict {
+                *vp = *v + dv;
+                *wp = *w + dw;
+            } else {
+                *vp = *v;
+                *wp = *w;
+            }
+        });
+}
+
+/// Second half kick. Returns the first particle slot whose state is not finite, if any.
+pub fn kick(p: &mut Particles, dt: f64) -> Option<usize> {
+    let h = 0.5 * dt;
+    let (force, torque, mass, inertia, pos) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.pos);
+    p.vel
+        .par_iter_mut()
+        .zip(p.omega.par_iter_mut())
+        .enumerate()
+        .with_min_len(MIN_LEN)
+        .map(|(i, (v, w))| {
+            *v += force[i] * (h / mass[i]);
+            *w += torque[i] * (h / inertia[i]);
+            let ok = v.iter().chain(w.iter()).chain(pos[i].iter()).all(|c| c.is_finite());
+            if ok { usize::MAX } else { i }
+        })
+        .min()
+        .filter(|&i| i != usize::MAX)
+}

@@ -1,0 +1,193 @@
+//! Uniform grid ("spatial hash") build of the half neighbour list.
+
+use crate::domain::Domain;
+use crate::state::V3;
+use rayon::prelude::*;
+
+/// Particles per parallel task in the build.
+const CHUNK: usize = 2048;
+
+/// Builds the half list of pairs (i < j) with |r_i - r_j| < s_i + s_j + skin.
+///
+/// Cells are at least 2 s_max + skin wide, so every such pair lies in the same or adjacent cells;
+/// this holds for any radius mix. Cost is O(N) for bounded density. Open axes use the particles'
+/// bounding box; a cell cap (8 N) keeps memory bounded when particles fly far apart.
+pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64) -> (Vec<u32>, Vec<u32>) {
+    let n = pos.len();
+    if n == 0 {
+        return (vec![0], vec![]);
+    }
+    let r_max = radius.iter().cloned().fold(0.0, f64::max);
+    let mut h = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
+    let mut lo = V3::repeat(f64::INFINITY);
+    let mut hi = V3::repeat(f64::NEG_INFINITY);
+    for x in pos {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    for k in 0..3 {
+        if domain.periodic[k] {
+            lo[k] = domain.min[k];
+            hi[k] = domain.max[k];
+        }
+    }
+    let ext = hi - lo;
+    let cap = (8 * n).max(64) as f64;
+    loop {
+        let cells: f64 = (0..3).map(|k| (ext[k] / h).floor().max(1.0)).product();
+        if cells <= cap {
+            break;
+        }
+        h *= (cells / cap).cbrt() * 1.01;
+    }
+    let mut dims = [1usize; 3];
+    let mut size = [1.0f64; 3];
+    for k in 0..3 {
+        let mut d = (ext[k] / h).floor().max(1.0) as usize;
+        if domain.periodic[k] && d < 3 {
+            d = 1; // fewer than three cells: one cell, so no pair is found twice
+        }
+        dims[k] = d;
+        size[k] = if ext[k] > 0.0 { ext[k] / d as f64 } else { 1.0 };
+    }
+    let cell_of = |x: &V3| -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let f = ((x[k] - lo[k]) / size[k]).floor();
+            c[k] = if f <= 0.0 { 0 } else { (f as usize).min(dims[k] - 1) };
+        }
+        c
+    };
+    let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+    let ncell = dims[0] * dims[1] * dims[2];
+    let cell: Vec<u32> = pos.par_iter().with_min_len(4096).map(|x| flat(cell_of(x)) as u32).collect();
+    // counting sort: particles of each cell in increasing index order
+    let mut cstart = vec![0u32; ncell + 1];
+    for &c in &cell {
+        cstart[c as usize + 1] += 1;
+    }
+    for c in 0..ncell {
+        cstart[c + 1] += cstart[c];
+    }
+    let mut fill = cstart.clone();
+    let mut sorted = vec![0u32; n];
+    for (i, &c) in cell.iter().enumerate() {
+        sorted[fill[c as usize] as usize] = i as u32;
+        fill[c as usize] += 1;
+    }
+    let offsets = |k: usize| -> &'static [i64] { if dims[k] == 1 { &[0] } else { &[-1, 0, 1] } };
+    let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|ch| {
+            let (i0, i1) = (ch * CHUNK, ((ch + 1) * CHUNK).min(n));
+            let mut counts = Vec::with_capacity(i1 - i0);
+            let mut list = Vec::with_capacity((i1 - i0) * 8);
+            for i in i0..i1 {
+                let before = list.len();
+                let c = cell_of(&pos[i]);
+                for &dz in offsets(2) {
+                    let Some(z) = shift(c[2], dz, dims[2], domain.periodic[2]) else { continue };
+                    for &dy in offsets(1) {
+                        let Some(y) = shift(c[1], dy, dims[1], domain.periodic[1]) else { continue };
+                        for &dx in offsets(0) {
+                            let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else { continue };
+                            let f = flat([x, y, z]);
+                            for &j in &sorted[cstart[f] as usize..cstart[f + 1] as usize] {
+                                if j as usize <= i {
+                                    continue;
+                                }
+                                let cut = radius[i] + radius[j as usize] + skin;
+                                if domain.delta(&pos[i], &pos[j as usize]).norm_squared() < cut * cut {
+                                    list.push(j);
+                                }
+                            }
+                        }
+                    }
+                }
+                list[before..].sort_unstable();
+                counts.push((list.len() - before) as u32);
+            }
+            (counts, list)
+        })
+        .collect();
+    let mut start = Vec::with_capacity(n + 1);
+    start.push(0u32);
+    let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+    let mut nbr = Vec::with_capacity(total);
+    for (counts, list) in chunks {
+        for c in counts {
+            start.push(start.last().unwrap() + c);
+        }
+        nbr.extend_from_slice(&list);
+    }
+    (start, nbr)
+}
+
+/// Neighbouring cell index along one axis, wrapped on periodic axes, `None` past an open edge.
+#[inline]
+fn shift(c: usize, d: i64, dim: usize, periodic: bool) -> Option<usize> {
+    let v = c as i64 + d;
+    if v >= 0 && (v as usize) < dim {
+        Some(v as usize)
+    } else if periodic {
+        Some(v.rem_euclid(dim as i64) as usize)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn brute(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64) -> Vec<(u32, u32)> {
+        let mut v = vec![];
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let cut = radius[i] + radius[j] + skin;
+                if domain.delta(&pos[i], &pos[j]).norm_squared() < cut * cut {
+                    v.push((i as u32, j as u32));
+                }
+            }
+        }
+        v
+    }
+
+    fn pairs(start: &[u32], nbr: &[u32]) -> Vec<(u32, u32)> {
+        let mut v = vec![];
+        for i in 0..start.len() - 1 {
+            for k in start[i]..start[i + 1] {
+                v.push((i as u32, nbr[k as usize]));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn matches_brute_force_polydisperse_ratio_10() {
+        let mut rng = Rng::new(7);
+        let n = 1500;
+        let pos: Vec<V3> = (0..n).map(|_| V3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.2).collect();
+        let radius: Vec<f64> = (0..n).map(|i| if i % 50 == 0 { 0.02 } else { 0.002 }).collect();
+        let open = Domain::open();
+        let (s, nb) = build_half_list(&pos, &radius, &open, 0.001);
+        assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &open, 0.001));
+    }
+
+    #[test]
+    fn matches_brute_force_periodic() {
+        let mut rng = Rng::new(8);
+        let n = 1200;
+        let d = Domain::new(V3::zeros(), V3::new(0.1, 0.07, 0.05), [true, true, false]);
+        let pos: Vec<V3> = (0..n).map(|_| V3::new(rng.range(0.0, 0.1), rng.range(0.0, 0.07), rng.range(0.0, 0.05))).collect();
+        let radius: Vec<f64> = (0..n).map(|_| rng.range(0.001, 0.004)).collect();
+        let (s, nb) = build_half_list(&pos, &radius, &d, 0.002);
+        assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &d, 0.002));
+        // a thin periodic axis (fewer than three cells) too
+        let thin = Domain::new(V3::zeros(), V3::new(0.1, 0.012, 0.05), [true, true, false]);
+        let pos2: Vec<V3> = pos.iter().map(|x| V3::new(x[0], x[1] * 0.012 / 0.07, x[2])).collect();
+        let (s, nb) = build_half_list(&pos2, &radius, &thin, 0.002);
+        assert_eq!(pairs(&s, &nb), brute(&pos2, &radius, &thin, 0.002));
+    }
+}

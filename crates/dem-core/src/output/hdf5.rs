@@ -1,0 +1,205 @@
+//! H5MD 1.1 writer (de Buyl, Colberg & Höfling 2014), readable by h5py and pyh5md.
+//!
+//! Layout: `/h5md` (version, author, creator); `/particles/all/{position,velocity,angular_velocity}`
+//! as time series (`step`, `time`, `value`); `radius`, `mass`, `id`, `species` as fixed datasets;
+//! `/particles/all/box`; `/observables/<name>` time series; `/parameters/scene` holds the scene text.
+//! Every frame is flushed, so a run killed part-way keeps every frame written before it.
+
+use crate::diag::Observables;
+use crate::Simulation;
+use hdf5::types::VarLenUnicode;
+use ndarray::{s, Array3};
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+/// An output failure, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct OutputError {
+    /// File concerned.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+struct Series {
+    step: hdf5::Dataset,
+    time: hdf5::Dataset,
+    value: hdf5::Dataset,
+}
+
+/// Writes one H5MD file.
+pub struct H5mdWriter {
+    path: PathBuf,
+    file: hdf5::File,
+    n: usize,
+    frames: usize,
+    position: Series,
+    velocity: Series,
+    angular_velocity: Series,
+    observables: Vec<(&'static str, Series)>,
+}
+
+const OBSERVABLES: [(&str, &str); 7] = [
+    ("kinetic_energy", "J"),
+    ("rotational_energy", "J"),
+    ("potential_energy", "J"),
+    ("elastic_energy", "J"),
+    ("contact_count", ""),
+    ("max_overlap", "m"),
+    ("particle_count", ""),
+];
+
+fn vstr(s: &str) -> VarLenUnicode {
+    VarLenUnicode::from_str(s).unwrap_or_else(|_| VarLenUnicode::from_str("").expect("empty string"))
+}
+
+impl H5mdWriter {
+    /// Creates the file (replacing an old one) and writes the fixed data.
+    pub fn create(path: &Path, sim: &Simulation, scene_text: &str) -> Result<Self, OutputError> {
+        let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
+        let file = hdf5::File::create(path).map_err(err)?;
+        let n = sim.particles.len();
+        let h5md = file.create_group("h5md").map_err(err)?;
+        h5md.new_attr_builder().with_data(&[1i32, 1]).create("version").map_err(err)?;
+        let author = h5md.create_group("author").map_err(err)?;
+        author.new_attr::<VarLenUnicode>().shape(()).create("name").map_err(err)?.write_scalar(&vstr("dem-cli user")).map_err(err)?;
+        let creator = h5md.create_group("creator").map_err(err)?;
+        creator.new_attr::<VarLenUnicode>().shape(()).create("name").map_err(err)?.write_scalar(&vstr("dem")).map_err(err)?;
+        creator
+            .new_attr::<VarLenUnicode>()
+            .shape(())
+            .create("version")
+            .map_err(err)?
+            .write_scalar(&vstr(env!("CARGO_PKG_VERSION")))
+            .map_err(err)?;
+
+        let all = file.create_group("particles").map_err(err)?.create_group("all").map_err(err)?;
+        let bx = all.create_group("box").map_err(err)?;
+        bx.new_attr::<i32>().shape(()).create("dimension").map_err(err)?.write_scalar(&3).map_err(err)?;
+        let boundary: Vec<VarLenUnicode> =
+            sim.domain.periodic.iter().map(|&p| vstr(if p { "periodic" } else { "none" })).collect();
+        bx.new_attr_builder().with_data(&boundary).create("boundary").map_err(err)?;
+        let (lo, hi) = extent(sim);
+        bx.new_dataset_builder().with_data(&[hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]).create("edges").map_err(err)?;
+        bx.new_dataset_builder().with_data(&[lo[0], lo[1], lo[2]]).create("offset").map_err(err)?;
+
+        let p = &sim.particles;
+        let unit = |d: &hdf5::Dataset, u: &str| -> Result<(), OutputError> {
+            if !u.is_empty() {
+                d.new_attr::<VarLenUnicode>().shape(()).create("unit").map_err(err)?.write_scalar(&vstr(u)).map_err(err)?;
+            }
+            Ok(())
+        };
+        unit(&all.new_dataset_builder().with_data(&p.radius).create("radius").map_err(err)?, "m")?;
+        unit(&all.new_dataset_builder().with_data(&p.mass).create("mass").map_err(err)?, "kg")?;
+        all.new_dataset_builder().with_data(&p.id).create("id").map_err(err)?;
+        all.new_dataset_builder().with_data(&p.material).create("species").map_err(err)?;
+
+        let chunk_n = n.clamp(1, 1 << 16);
+        let vector_series = |name: &str, u: &str| -> Result<Series, OutputError> {
+            let g = all.create_group(name).map_err(err)?;
+            let (step, time) = time_series(&g, path)?;
+            let value = g.new_dataset::<f64>().chunk((1, chunk_n, 3)).shape((0.., n, 3)).create("value").map_err(err)?;
+            unit(&value, u)?;
+            Ok(Series { step, time, value })
+        };
+        let position = vector_series("position", "m")?;
+        let velocity = vector_series("velocity", "m s-1")?;
+        let angular_velocity = vector_series("angular_velocity", "rad s-1")?;
+
+        let obs = file.create_group("observables").map_err(err)?;
+        let mut observables = Vec::new();
+        for (name, u) in OBSERVABLES {
+            let g = obs.create_group(name).map_err(err)?;
+            let (step, time) = time_series(&g, path)?;
+            let value = g.new_dataset::<f64>().chunk(256).shape(0..).create("value").map_err(err)?;
+            unit(&value, u)?;
+            observables.push((name, Series { step, time, value }));
+        }
+
+        let params = file.create_group("parameters").map_err(err)?;
+        params.new_attr::<VarLenUnicode>().shape(()).create("scene").map_err(err)?.write_scalar(&vstr(scene_text)).map_err(err)?;
+        params.new_attr::<f64>().shape(()).create("dt").map_err(err)?.write_scalar(&sim.dt).map_err(err)?;
+        params
+            .new_attr::<VarLenUnicode>()
+            .shape(())
+            .create("contact_model")
+            .map_err(err)?
+            .write_scalar(&vstr(&sim.kernel_name()))
+            .map_err(err)?;
+        file.flush().map_err(err)?;
+        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, observables })
+    }
+
+    /// Appends one frame (state and observables) and flushes the file.
+    pub fn write_frame(&mut self, sim: &Simulation, o: &Observables) -> Result<(), OutputError> {
+        let err = |e: hdf5::Error| OutputError { path: self.path.clone(), message: e.to_string() };
+        let k = self.frames;
+        let n = self.n;
+        let p = &sim.particles;
+        for (series, data) in [(&self.position, &p.pos), (&self.velocity, &p.vel), (&self.angular_velocity, &p.omega)] {
+            let arr = Array3::from_shape_fn((1, n, 3), |(_, i, c)| data[i][c]);
+            series.value.resize((k + 1, n, 3)).map_err(err)?;
+            series.value.write_slice(&arr, s![k..k + 1, .., ..]).map_err(err)?;
+            append(series, k, sim.step_count, sim.time).map_err(err)?;
+        }
+        let values = [
+            o.kinetic,
+            o.rotational,
+            o.potential,
+            o.elastic,
+            o.contacts as f64,
+            o.max_overlap,
+            o.particles as f64,
+        ];
+        for ((_, series), v) in self.observables.iter().zip(values) {
+            series.value.resize(k + 1).map_err(err)?;
+            series.value.write_slice(&[v], s![k..k + 1]).map_err(err)?;
+            append(series, k, sim.step_count, sim.time).map_err(err)?;
+        }
+        self.frames += 1;
+        self.file.flush().map_err(err)?;
+        Ok(())
+    }
+
+    /// Frames written.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+}
+
+fn append(s: &Series, k: usize, step: u64, time: f64) -> hdf5::Result<()> {
+    s.step.resize(k + 1)?;
+    s.step.write_slice(&[step as i64], s![k..k + 1])?;
+    s.time.resize(k + 1)?;
+    s.time.write_slice(&[time], s![k..k + 1])?;
+    Ok(())
+}
+
+fn time_series(g: &hdf5::Group, path: &Path) -> Result<(hdf5::Dataset, hdf5::Dataset), OutputError> {
+    let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
+    let step = g.new_dataset::<i64>().chunk(256).shape(0..).create("step").map_err(err)?;
+    let time = g.new_dataset::<f64>().chunk(256).shape(0..).create("time").map_err(err)?;
+    time.new_attr::<VarLenUnicode>().shape(()).create("unit").map_err(err)?.write_scalar(&vstr("s")).map_err(err)?;
+    Ok((step, time))
+}
+
+/// Box extent: the domain where periodic, the particles' bounding box otherwise.
+fn extent(sim: &Simulation) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (x, r) in sim.particles.pos.iter().zip(&sim.particles.radius) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k] - r);
+            hi[k] = hi[k].max(x[k] + r);
+        }
+    }
+    for k in 0..3 {
+        if sim.domain.periodic[k] || !lo[k].is_finite() {
+            lo[k] = sim.domain.min[k];
+            hi[k] = sim.domain.max[k];
+        }
+    }
+    (lo, hi)
+}

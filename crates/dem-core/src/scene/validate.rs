@@ -1,0 +1,696 @@
+//! Raw scene -> [`Scene`]: every check collects its error and validation goes on, so one run of
+//! `dem-cli check` lists every problem.
+
+use super::raw::*;
+use super::{ContactTime, DampingVelocity, Format, OutputConfig, Scene, SceneError, SceneErrors, Spans};
+use crate::domain::Domain;
+use crate::material::{hooke_damping_ratio, Material, NormalLaw, Overflow, PairOverride, PairTable};
+use crate::neighbor::build_half_list;
+use crate::rng::Rng;
+use crate::state::{Particles, V3};
+use crate::walls::{Geometry, Motion, Wall};
+
+/// Steps per contact below which a fixed `dt` is refused (the largest safe dt is t_c / 10).
+pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
+/// Default fraction of the shortest contact duration used by `dt = "auto"` (50 steps per contact).
+pub const DEFAULT_DT_FRACTION: f64 = 0.02;
+
+struct Ctx<'a> {
+    spans: Spans<'a>,
+    errors: Vec<SceneError>,
+}
+
+impl Ctx<'_> {
+    fn bad(&mut self, key: impl Into<String>, reason: impl Into<String>) {
+        let key = key.into();
+        let span = self.spans.find(&key, false);
+        self.errors.push(SceneError::Invalid { key, reason: reason.into(), span });
+    }
+    fn check(&mut self, ok: bool, key: impl Into<String>, reason: impl Into<String>) -> bool {
+        if !ok {
+            self.bad(key, reason);
+        }
+        ok
+    }
+    fn finite3(&mut self, v: &[f64; 3], key: &str) -> V3 {
+        self.check(v.iter().all(|x| x.is_finite()), key, "every component must be a finite number");
+        V3::new(v[0], v[1], v[2])
+    }
+}
+
+/// Turns a serde/TOML error into a [`SceneError`], recognising unknown keys.
+fn from_toml_error(e: toml::de::Error, text: &str) -> SceneError {
+    let msg = e.message().to_string();
+    let span = e.span();
+    if let Some(rest) = msg.strip_prefix("unknown field `") {
+        let key = rest.split('`').next().unwrap_or("").to_string();
+        let valid: Vec<String> = rest.split('`').skip(2).step_by(2).map(|s| s.to_string()).collect();
+        let suggestion = valid
+            .iter()
+            .map(|v| (strsim::levenshtein(v, &key), v))
+            .filter(|(d, v)| *d <= 2.max(v.len() / 3))
+            .min()
+            .map(|(_, v)| v.clone());
+        let context = span
+            .as_ref()
+            .and_then(|s| text[..s.start].lines().rev().find(|l| l.trim_start().starts_with('[')))
+            .map(|h| format!(" in {}", h.trim()))
+            .unwrap_or_else(|| " at the top level".into());
+        return SceneError::UnknownKey { key, context, span, suggestion, valid };
+    }
+    if msg.contains("unknown variant") || msg.contains("invalid type") || msg.contains("missing field") || msg.contains("invalid length") {
+        return SceneError::Type { message: msg, span };
+    }
+    SceneError::Syntax { message: msg, span }
+}
+
+pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
+    let fail = |errors: Vec<SceneError>| SceneErrors { file: file.to_string(), source: text.to_string(), errors };
+    let raw: RawScene = toml::from_str(text).map_err(|e| fail(vec![from_toml_error(e, text)]))?;
+    let mut c = Ctx { spans: Spans::new(text), errors: vec![] };
+    let scene = build(&raw, &mut c, text, file);
+    if c.errors.is_empty() {
+        if let Some(s) = scene {
+            return Ok(s);
+        }
+    }
+    c.errors.sort_by_key(|e| e.span().map(|s| s.start).unwrap_or(usize::MAX));
+    Err(fail(c.errors))
+}
+
+fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
+    let s = &raw.simulation;
+    match s.integrator.as_deref().unwrap_or("soft") {
+        "soft" => {}
+        "hard" | "hybrid" => c.bad(
+            "simulation.integrator",
+            "the hard-sphere and hybrid integrators are not built yet (issues 4 and 9); valid now: \"soft\"",
+        ),
+        other => c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\"")),
+    }
+    c.check(s.duration.is_finite() && s.duration > 0.0, "simulation.duration", "must be a positive number of simulated seconds");
+    let gravity = c.finite3(&s.gravity.unwrap_or([0.0; 3]), "simulation.gravity");
+    let dt_fraction = s.dt_fraction.unwrap_or(DEFAULT_DT_FRACTION);
+    c.check(
+        dt_fraction > 0.0 && dt_fraction <= 1.0 / MIN_STEPS_PER_CONTACT,
+        "simulation.dt-fraction",
+        format!("must be in (0, {}] (at least {MIN_STEPS_PER_CONTACT} steps per contact)", 1.0 / MIN_STEPS_PER_CONTACT),
+    );
+    let fixed_dt = match &s.dt {
+        None => None,
+        Some(toml::Value::String(a)) if a == "auto" => None,
+        Some(toml::Value::Float(x)) if x.is_finite() && *x > 0.0 => Some(*x),
+        Some(toml::Value::Integer(x)) if *x > 0 => Some(*x as f64),
+        Some(_) => {
+            c.bad("simulation.dt", "must be a positive number of seconds or \"auto\"");
+            None
+        }
+    };
+    let overflow = match s.friction_overflow.as_deref().unwrap_or("truncate") {
+        "truncate" => Overflow::Truncate,
+        "reset" => Overflow::Reset,
+        o => {
+            c.bad("simulation.friction-overflow", format!("\"{o}\" is not a rule; valid: \"truncate\" (default), \"reset\""));
+            Overflow::Truncate
+        }
+    };
+    let damping_velocity = match s.damping_velocity.as_deref().unwrap_or("predicted") {
+        "predicted" => DampingVelocity::Predicted,
+        "half-step" => DampingVelocity::HalfStep,
+        o => {
+            c.bad("simulation.damping-velocity", format!("\"{o}\" is not valid; valid: \"predicted\" (default), \"half-step\""));
+            DampingVelocity::Predicted
+        }
+    };
+    let overlap_tol = s.overlap_tolerance.unwrap_or(0.01);
+    c.check(overlap_tol >= 0.0, "simulation.overlap-tolerance", "must be >= 0 (a fraction of the smaller radius)");
+
+    // materials
+    let mut materials: Vec<Material> = Vec::new();
+    for (k, m) in raw.material.iter().enumerate() {
+        let key = |f: &str| format!("material[{k}].{f}");
+        if m.name.is_empty() {
+            c.bad(key("name"), "must not be empty");
+        }
+        if materials.iter().any(|o| o.name == m.name) {
+            c.bad(key("name"), format!("a material named \"{}\" is already defined; names must be unique", m.name));
+        }
+        c.check(m.density.is_finite() && m.density > 0.0, key("density"), "must be a positive density in kg/m^3");
+        let normal = match m.normal.as_deref().unwrap_or("hooke") {
+            "hooke" => NormalLaw::Hooke,
+            "hertz" => NormalLaw::Hertz,
+            o => {
+                c.bad(key("normal"), format!("\"{o}\" is not a normal law; valid: \"hooke\", \"hertz\""));
+                NormalLaw::Hooke
+            }
+        };
+        let (mut stiffness, mut kt, mut young, mut poisson) = (0.0, 0.0, 0.0, 0.0);
+        match normal {
+            NormalLaw::Hooke => {
+                match m.stiffness {
+                    Some(k) if k.is_finite() && k > 0.0 => stiffness = k,
+                    Some(_) => c.bad(key("stiffness"), "must be a positive spring constant k_N in N/m"),
+                    None => c.bad(key("name"), "a \"hooke\" material needs `stiffness` (k_N, N/m)"),
+                }
+                kt = m.tangential_stiffness.unwrap_or(2.0 / 7.0 * stiffness);
+                c.check(kt.is_finite() && kt >= 0.0, key("tangential-stiffness"), "must be >= 0 (N/m)");
+                if m.young_modulus.is_some() || m.poisson_ratio.is_some() {
+                    c.bad(key("young-modulus"), "young-modulus and poisson-ratio belong to `normal = \"hertz\"`; a hooke material uses `stiffness`");
+                }
+            }
+            NormalLaw::Hertz => {
+                match m.young_modulus {
+                    Some(e) if e.is_finite() && e > 0.0 => young = e,
+                    Some(_) => c.bad(key("young-modulus"), "must be a positive Young's modulus in Pa"),
+                    None => c.bad(key("name"), "a \"hertz\" material needs `young-modulus` (Pa) and `poisson-ratio`"),
+                }
+                poisson = m.poisson_ratio.unwrap_or(0.25);
+                c.check(poisson > -1.0 && poisson <= 0.5, key("poisson-ratio"), "must be in (-1, 0.5]");
+                if m.stiffness.is_some() || m.tangential_stiffness.is_some() {
+                    c.bad(key("stiffness"), "a hertz material takes its stiffness from young-modulus and poisson-ratio; remove `stiffness`");
+                }
+            }
+        }
+        let e = m.restitution;
+        let e_lo = if normal == NormalLaw::Hertz { 1e-3 } else { 0.0 };
+        c.check(e.is_finite() && e >= e_lo && e <= 1.0, key("restitution"), format!("must be in [{e_lo}, 1] (1 is elastic)"));
+        let nonneg = |c: &mut Ctx, v: Option<f64>, f: &str| -> f64 {
+            let x = v.unwrap_or(0.0);
+            c.check(x.is_finite() && x >= 0.0, key(f), "must be >= 0");
+            x
+        };
+        let tangential_damping = nonneg(c, m.tangential_damping, "tangential-damping");
+        let friction = nonneg(c, m.friction, "friction");
+        let rolling_friction = nonneg(c, m.rolling_friction, "rolling-friction");
+        let twisting_friction = nonneg(c, m.twisting_friction, "twisting-friction");
+        materials.push(Material {
+            name: m.name.clone(),
+            density: m.density,
+            normal,
+            stiffness,
+            tangential_stiffness: kt,
+            young,
+            poisson,
+            restitution: e,
+            tangential_damping,
+            friction,
+            rolling_friction,
+            twisting_friction,
+        });
+    }
+    if materials.is_empty() {
+        c.bad("material", "a scene needs at least one [[material]]");
+    } else if materials.iter().any(|m| m.normal != materials[0].normal) {
+        c.bad("material[0].normal", "all materials of a scene must use the same normal law (hooke or hertz)");
+    }
+    let find_material = |c: &mut Ctx, name: &str, key: String| -> Option<u32> {
+        match materials.iter().position(|m| m.name == name) {
+            Some(i) => Some(i as u32),
+            None => {
+                let names: Vec<String> = materials.iter().map(|m| format!("\"{}\"", m.name)).collect();
+                let near = materials.iter().map(|m| (strsim::levenshtein(&m.name, name), &m.name)).min().filter(|(d, _)| *d <= 2);
+                let hint = near.map(|(_, n)| format!("; did you mean \"{n}\"?")).unwrap_or_default();
+                c.bad(key, format!("no material named \"{name}\"; defined: {}{hint}", names.join(", ")));
+                None
+            }
+        }
+    };
+
+    // pair overrides
+    let mut overrides = Vec::new();
+    for (k, p) in raw.pair.iter().enumerate() {
+        let a = find_material(c, &p.materials[0], format!("pair[{k}].materials"));
+        let b = find_material(c, &p.materials[1], format!("pair[{k}].materials"));
+        if let Some(e) = p.restitution {
+            c.check((0.0..=1.0).contains(&e), format!("pair[{k}].restitution"), "must be in [0, 1]");
+        }
+        for (v, f) in [(p.friction, "friction"), (p.rolling_friction, "rolling-friction"), (p.twisting_friction, "twisting-friction")] {
+            if let Some(x) = v {
+                c.check(x.is_finite() && x >= 0.0, format!("pair[{k}].{f}"), "must be >= 0");
+            }
+        }
+        if let (Some(a), Some(b)) = (a, b) {
+            overrides.push(PairOverride {
+                a: a as usize,
+                b: b as usize,
+                restitution: p.restitution,
+                friction: p.friction,
+                rolling_friction: p.rolling_friction,
+                twisting_friction: p.twisting_friction,
+            });
+        }
+    }
+
+    // domain
+    let domain = match &raw.domain {
+        None => Domain::open(),
+        Some(d) => {
+            let lo = c.finite3(&d.min, "domain.min");
+            let hi = c.finite3(&d.max, "domain.max");
+            c.check((0..3).all(|k| hi[k] > lo[k]), "domain.max", "each component must exceed the matching one of `min`");
+            Domain::new(lo, hi, d.periodic.unwrap_or([false; 3]))
+        }
+    };
+
+    // particles
+    let seed = s.seed.unwrap_or(1);
+    let mut rng = Rng::new(seed);
+    let mut particles = Particles::default();
+    let mut block_of: Vec<usize> = Vec::new();
+    for (b, p) in raw.particles.iter().enumerate() {
+        let key = |f: &str| format!("particles[{b}].{f}");
+        let Some(mat) = find_material(c, &p.material, key("material")) else { continue };
+        let density = materials[mat as usize].density;
+        let Some((rmin, rmax)) = radius_range(c, &p.radius, &key("radius")) else { continue };
+        let draw_radius = |rng: &mut Rng| if rmax > rmin { rng.range(rmin, rmax) } else { rmin };
+        let sources = [p.lattice.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&x| x).count();
+        if sources != 1 {
+            c.bad(key("material"), "give exactly one of `lattice`, `positions` or `random` in each [[particles]] block");
+            continue;
+        }
+        let mut pos: Vec<V3> = Vec::new();
+        let mut rad: Vec<f64> = Vec::new();
+        if let Some(l) = &p.lattice {
+            let lo = c.finite3(&l.min, &key("lattice.min"));
+            let hi = c.finite3(&l.max, &key("lattice.max"));
+            let jitter = l.jitter.unwrap_or(0.0);
+            let ok = c.check(l.spacing.is_finite() && l.spacing > 0.0, key("lattice.spacing"), "must be a positive distance in m")
+                & c.check((0..3).all(|k| hi[k] > lo[k]), key("lattice.max"), "each component must exceed the matching one of `min`")
+                & c.check((0.0..0.5).contains(&jitter), key("lattice.jitter"), "must be in [0, 0.5) (a fraction of the spacing)")
+                & c.check(
+                    l.spacing * (1.0 - 2.0 * jitter) >= 2.0 * rmax,
+                    key("lattice.spacing"),
+                    format!("spacing {} (less twice the jitter) is smaller than the largest diameter {}: neighbours would overlap", l.spacing, 2.0 * rmax),
+                );
+            if ok {
+                let counts: Vec<usize> = (0..3).map(|k| ((hi[k] - lo[k]) / l.spacing + 1e-9).floor() as usize).collect();
+                let total = counts[0] * counts[1] * counts[2];
+                if c.check(total > 0 && total <= 50_000_000, key("lattice.max"), format!("gives {total} sites; allowed 1 to 5e7")) {
+                    for kz in 0..counts[2] {
+                        for ky in 0..counts[1] {
+                            for kx in 0..counts[0] {
+                                let mut x = lo + V3::new(kx as f64 + 0.5, ky as f64 + 0.5, kz as f64 + 0.5) * l.spacing;
+                                if jitter > 0.0 {
+                                    for k in 0..3 {
+                                        x[k] += rng.range(-jitter, jitter) * l.spacing;
+                                    }
+                                }
+                                pos.push(x);
+                                rad.push(draw_radius(&mut rng));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(list) = &p.positions {
+            for (k, x) in list.iter().enumerate() {
+                pos.push(c.finite3(x, &key(&format!("positions[{k}]"))));
+                rad.push(draw_radius(&mut rng));
+            }
+        }
+        if let Some(r) = &p.random {
+            let lo = c.finite3(&r.region.box_.min, &key("random.region.box.min"));
+            let hi = c.finite3(&r.region.box_.max, &key("random.region.box.max"));
+            let ok = c.check(
+                (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
+                key("random.region.box.max"),
+                "the box must be wider than the largest diameter along every axis",
+            ) & c.check(r.count > 0 && r.count <= 50_000_000, key("random.count"), "must be 1 to 5e7");
+            if ok {
+                let radii: Vec<f64> = (0..r.count).map(|_| draw_radius(&mut rng)).collect();
+                match place_random(&mut rng, lo, hi, &radii) {
+                    Ok(v) => {
+                        pos.extend(v);
+                        rad.extend(radii);
+                    }
+                    Err(placed) => c.bad(
+                        key("random.count"),
+                        format!(
+                            "only {placed} of {} particles fit without overlap in the box (random sequential addition); enlarge the box or lower the count",
+                            r.count
+                        ),
+                    ),
+                }
+            }
+        }
+        let n = pos.len();
+        let vels = match &p.velocities {
+            Some(v) if v.len() != n => {
+                c.bad(key("velocities"), format!("has {} entries but the block has {n} particles", v.len()));
+                vec![V3::zeros(); n]
+            }
+            Some(v) => v.iter().enumerate().map(|(k, x)| c.finite3(x, &key(&format!("velocities[{k}]")))).collect(),
+            None => vec![c.finite3(&p.velocity.unwrap_or([0.0; 3]), &key("velocity")); n],
+        };
+        if p.velocities.is_some() && p.velocity.is_some() {
+            c.bad(key("velocity"), "give either `velocity` (one for all) or `velocities` (one per particle), not both");
+        }
+        let omegas = match &p.angular_velocities {
+            Some(v) if v.len() != n => {
+                c.bad(key("angular-velocities"), format!("has {} entries but the block has {n} particles", v.len()));
+                vec![V3::zeros(); n]
+            }
+            Some(v) => v.iter().enumerate().map(|(k, x)| c.finite3(x, &key(&format!("angular-velocities[{k}]")))).collect(),
+            None => vec![V3::zeros(); n],
+        };
+        for k in 0..n {
+            let id = particles.len() as u64;
+            let mut x = pos[k];
+            domain.wrap(&mut x);
+            particles.push(id, x, vels[k], omegas[k], rad[k], density, mat);
+            block_of.push(b);
+        }
+    }
+    if particles.is_empty() && c.errors.is_empty() {
+        c.bad("particles", "the scene has no particles: add a [[particles]] block");
+    }
+
+    // walls
+    let mut walls = Vec::new();
+    for (w, raw_wall) in raw.wall.iter().enumerate() {
+        let key = |f: &str| format!("wall[{w}].{f}");
+        let geometry = match raw_wall.kind.as_str() {
+            "plane" => Geometry::Plane,
+            other => {
+                c.bad(key("type"), format!("\"{other}\" is not a wall type this build knows; valid: \"plane\" (the other primitives come with issue 3)"));
+                continue;
+            }
+        };
+        let origin = c.finite3(&raw_wall.origin.unwrap_or([0.0; 3]), &key("origin"));
+        let Some(o) = raw_wall.orient else {
+            c.bad(key("type"), "a plane needs `orient`, its unit normal (e.g. [0, 0, 1])");
+            continue;
+        };
+        let orient = c.finite3(&o, &key("orient"));
+        if !c.check(orient.norm() > 0.0, key("orient"), "must be a non-zero vector (it is normalised)") {
+            continue;
+        }
+        let material = match &raw_wall.material {
+            Some(m) => find_material(c, m, key("material")),
+            None => None,
+        };
+        let color = raw_wall.color.unwrap_or([0.6, 0.6, 0.6]);
+        c.check(color.iter().all(|x| (0.0..=1.0).contains(x)), key("color"), "each component must be in [0, 1]");
+        let transparency = raw_wall.transparency.unwrap_or(0.0);
+        c.check((0.0..=1.0).contains(&transparency), key("transparency"), "must be in [0, 1]");
+        let motion = Motion {
+            velocity: c.finite3(&raw_wall.velocity.unwrap_or([0.0; 3]), &key("velocity")),
+            amplitude: raw_wall.oscillation_amplitude.unwrap_or(0.0),
+            frequency: raw_wall.oscillation_frequency.unwrap_or(0.0),
+            angular_speed: raw_wall.angular_speed.unwrap_or(0.0),
+        };
+        c.check(motion.amplitude.is_finite() && motion.amplitude >= 0.0, key("oscillation-amplitude"), "must be >= 0 (m)");
+        c.check(motion.frequency.is_finite() && motion.frequency >= 0.0, key("oscillation-frequency"), "must be >= 0 (Hz)");
+        c.check(motion.angular_speed.is_finite(), key("angular-speed"), "must be finite (rad/s)");
+        walls.push(Wall {
+            name: raw_wall.name.clone().unwrap_or_else(|| format!("wall[{w}]")),
+            geometry,
+            origin,
+            orient: orient.normalize(),
+            motion,
+            material,
+            color,
+            transparency,
+        });
+    }
+
+    // output
+    let interval = raw.output.as_ref().and_then(|o| o.interval).unwrap_or(s.duration / 100.0);
+    c.check(interval.is_finite() && interval > 0.0, "output.interval", "must be a positive number of simulated seconds");
+    let mut formats = Vec::new();
+    for (k, f) in raw.output.as_ref().and_then(|o| o.formats.clone()).unwrap_or_else(|| vec!["hdf5".into()]).iter().enumerate() {
+        match f.as_str() {
+            "hdf5" | "h5md" => formats.push(Format::Hdf5),
+            other => c.bad(format!("output.formats[{k}]"), format!("\"{other}\" is not an output format; valid: \"hdf5\"")),
+        }
+    }
+    if !c.errors.is_empty() {
+        return None;
+    }
+
+    // initial overlaps
+    if !particles.is_empty() {
+        let (start, nbr) = build_half_list(&particles.pos, &particles.radius, &domain, 0.0);
+        let mut bad = Vec::new();
+        for i in 0..particles.len() {
+            for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
+                let j = j as usize;
+                let d = domain.delta(&particles.pos[i], &particles.pos[j]).norm();
+                let x = particles.radius[i] + particles.radius[j] - d;
+                if x > overlap_tol * particles.radius[i].min(particles.radius[j]) {
+                    bad.push((i, j, x));
+                }
+            }
+        }
+        if let Some(&(i, j, x)) = bad.first() {
+            c.bad(
+                format!("particles[{}]", block_of[i]),
+                format!(
+                    "{} pair(s) of particles overlap at the start beyond the tolerance ({} of the smaller radius), first particles {i} and {j} (of blocks {} and {}) by {x:.3e} m; move them apart or raise `simulation.overlap-tolerance`",
+                    bad.len(),
+                    overlap_tol,
+                    block_of[i],
+                    block_of[j]
+                ),
+            );
+        }
+        let cut = 2.0 * (2.0 * particles.max_radius() + s.skin.unwrap_or(0.4 * particles.max_radius()));
+        for k in 0..3 {
+            if domain.periodic[k] && domain.period(k) < cut {
+                c.bad("domain.max", format!("the periodic length along {} must be at least {cut:.3e} m (twice the largest diameter plus skin)", ["x", "y", "z"][k]));
+            }
+        }
+    }
+
+    // contact duration and dt
+    let table = PairTable::new(&materials, &overrides);
+    let contact_time = shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed);
+    let safe = contact_time.t_c / MIN_STEPS_PER_CONTACT;
+    let dt = match fixed_dt {
+        Some(dt) => {
+            c.check(
+                dt <= safe,
+                "simulation.dt",
+                format!(
+                    "dt = {dt:.3e} s cannot resolve the shortest contact ({} lasts {:.3e} s): the largest safe value is {safe:.3e} s (t_c / {MIN_STEPS_PER_CONTACT}); or use dt = \"auto\" ({:.3e} s)",
+                    contact_time.pair,
+                    contact_time.t_c,
+                    contact_time.t_c * dt_fraction
+                ),
+            );
+            dt
+        }
+        None => contact_time.t_c * dt_fraction,
+    };
+    if !dt.is_finite() {
+        c.bad("simulation.dt", "no contact can happen in this scene, so \"auto\" has no contact duration to follow; give dt in seconds");
+    }
+    let skin = s.skin.unwrap_or(0.4 * particles.max_radius());
+    c.check(skin.is_finite() && skin >= 0.0, "simulation.skin", "must be >= 0 (m)");
+    if !c.errors.is_empty() {
+        return None;
+    }
+    let used: Vec<bool> = (0..materials.len()).map(|m| particles.material.contains(&(m as u32))).collect();
+    let mut uses = (false, false, false);
+    for a in 0..materials.len() {
+        for b in 0..materials.len() {
+            let wall_b = walls.iter().any(|w| w.material == Some(b as u32)) || a == b;
+            if used[a] && (used[b] || wall_b) {
+                let p = table.get(a as u32, b as u32);
+                uses.0 |= p.mu_s > 0.0;
+                uses.1 |= p.mu_r > 0.0;
+                uses.2 |= p.mu_t > 0.0;
+            }
+        }
+    }
+    Some(Scene {
+        file: file.to_string(),
+        source: text.to_string(),
+        dt,
+        dt_auto: fixed_dt.is_none(),
+        dt_fraction,
+        contact_time,
+        duration: s.duration,
+        gravity,
+        seed,
+        skin,
+        overflow,
+        damping_velocity,
+        domain,
+        output: OutputConfig { interval, formats },
+        materials,
+        overrides,
+        particles,
+        walls,
+        uses_friction: uses.0,
+        uses_rolling: uses.1,
+        uses_twisting: uses.2,
+    })
+}
+
+/// `radius = 0.5e-3` or `radius = { min = ..., max = ..., distribution = "uniform" }`.
+fn radius_range(c: &mut Ctx, v: &toml::Value, key: &str) -> Option<(f64, f64)> {
+    let num = |v: &toml::Value| match v {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(x) => Some(*x as f64),
+        _ => None,
+    };
+    let (lo, hi) = match v {
+        toml::Value::Table(t) => {
+            for k in t.keys() {
+                if !["min", "max", "distribution"].contains(&k.as_str()) {
+                    let span = c.spans.find(&format!("{key}.{k}"), true);
+                    c.errors.push(SceneError::UnknownKey {
+                        key: k.clone(),
+                        context: format!(" in `{key}`"),
+                        span,
+                        suggestion: None,
+                        valid: vec!["min".into(), "max".into(), "distribution".into()],
+                    });
+                }
+            }
+            match t.get("distribution").map(|d| d.as_str()) {
+                None | Some(Some("uniform")) => {}
+                _ => c.bad(format!("{key}.distribution"), "valid: \"uniform\""),
+            }
+            (t.get("min").and_then(num), t.get("max").and_then(num))
+        }
+        other => (num(other), num(other)),
+    };
+    match (lo, hi) {
+        (Some(a), Some(b)) if a.is_finite() && a > 0.0 && b >= a && b.is_finite() => Some((a, b)),
+        _ => {
+            c.bad(key, "must be a positive radius in m, or { min = ..., max = ... } with 0 < min <= max");
+            None
+        }
+    }
+}
+
+/// Random sequential addition of spheres with the given radii into a box, on a hash grid.
+/// `Err(placed)` when 200 attempts per particle were not enough.
+fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>, usize> {
+    let rmax = radii.iter().cloned().fold(0.0, f64::max);
+    let h = 2.0 * rmax;
+    let dims: Vec<usize> = (0..3).map(|k| (((hi[k] - lo[k]) / h).floor() as usize).max(1)).collect();
+    if dims.iter().product::<usize>() > 100_000_000 {
+        return Err(0);
+    }
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
+    let cell = |x: &V3| -> [usize; 3] {
+        let mut c = [0; 3];
+        for k in 0..3 {
+            c[k] = (((x[k] - lo[k]) / h).floor().max(0.0) as usize).min(dims[k] - 1);
+        }
+        c
+    };
+    let mut out: Vec<V3> = Vec::with_capacity(radii.len());
+    for (i, &r) in radii.iter().enumerate() {
+        let mut placed = false;
+        for _ in 0..200 {
+            let x = V3::new(rng.range(lo[0] + r, hi[0] - r), rng.range(lo[1] + r, hi[1] - r), rng.range(lo[2] + r, hi[2] - r));
+            let cc = cell(&x);
+            let mut free = true;
+            'search: for dz in -1i64..=1 {
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let q = [cc[0] as i64 + dx, cc[1] as i64 + dy, cc[2] as i64 + dz];
+                        if (0..3).any(|k| q[k] < 0 || q[k] >= dims[k] as i64) {
+                            continue;
+                        }
+                        let f = (q[2] as usize * dims[1] + q[1] as usize) * dims[0] + q[0] as usize;
+                        for &j in &grid[f] {
+                            let rr = r + radii[j as usize];
+                            if (x - out[j as usize]).norm_squared() < rr * rr {
+                                free = false;
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+            if free {
+                let f = (cc[2] * dims[1] + cc[1]) * dims[0] + cc[0];
+                grid[f].push(i as u32);
+                out.push(x);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(i);
+        }
+    }
+    Ok(out)
+}
+
+/// Shortest contact duration among the pairs that can occur (particle-particle for every pair of
+/// materials present, particle-wall for each wall's material), using each material's smallest
+/// particles. Hooke: t_c = pi / (omega_0 sqrt(1 - zeta^2)), omega_0 = sqrt(k_N / mu) (pi / omega_0
+/// when critically damped). Hertz: the elastic t_c = 2.868 (mu^2 / (R* E*^2 v))^(1/5) at a reference
+/// impact speed v: `simulation.impact-speed` if given, else the largest of the initial speeds (wall
+/// speeds included), sqrt(2 |g| H) over the particles' height range H, and 0.1 m/s.
+fn shortest_contact(
+    materials: &[Material],
+    table: &PairTable,
+    p: &Particles,
+    walls: &[Wall],
+    gravity: V3,
+    impact_speed: Option<f64>,
+) -> ContactTime {
+    let nm = materials.len();
+    let mut smallest: Vec<Option<(f64, f64)>> = vec![None; nm]; // (mass, radius) of the smallest particle
+    for i in 0..p.len() {
+        let m = p.material[i] as usize;
+        if smallest[m].is_none_or(|(mm, _)| p.mass[i] < mm) {
+            smallest[m] = Some((p.mass[i], p.radius[i]));
+        }
+    }
+    let v_ref = impact_speed.unwrap_or_else(|| {
+        let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
+            + walls
+                .iter()
+                .map(|w| w.motion.velocity.norm() + w.motion.amplitude * std::f64::consts::TAU * w.motion.frequency)
+                .fold(0.0, f64::max);
+        let g = gravity.norm();
+        let h = if g > 0.0 {
+            let gd = gravity / g;
+            let (lo, hi) = p.pos.iter().map(|x| x.dot(&gd)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
+            (hi - lo).max(0.0) + 2.0 * p.max_radius()
+        } else {
+            0.0
+        };
+        vmax.max((2.0 * g * h).sqrt()).max(0.1)
+    });
+    let mut best = ContactTime { t_c: f64::INFINITY, pair: String::new() };
+    let mut consider = |a: usize, b: usize, mu: f64, r_eff: f64, label: String| {
+        let pp = table.get(a as u32, b as u32);
+        let t = match materials[a].normal {
+            NormalLaw::Hooke => {
+                let w0 = (pp.k_n / mu).sqrt();
+                let z = hooke_damping_ratio(pp.restitution);
+                if z < 1.0 { std::f64::consts::PI / (w0 * (1.0 - z * z).sqrt()) } else { std::f64::consts::PI / w0 }
+            }
+            NormalLaw::Hertz => {
+                let e_star = 0.75 * pp.k_n;
+                2.868 * (mu * mu / (r_eff * e_star * e_star * v_ref)).powf(0.2)
+            }
+        };
+        if t < best.t_c {
+            best = ContactTime { t_c: t, pair: label };
+        }
+    };
+    for a in 0..nm {
+        let Some((ma, ra)) = smallest[a] else { continue };
+        for b in a..nm {
+            if let Some((mb, rb)) = smallest[b] {
+                consider(a, b, ma * mb / (ma + mb), ra * rb / (ra + rb), format!("{}-{}", materials[a].name, materials[b].name));
+            }
+        }
+        for w in walls {
+            let b = w.material.map(|m| m as usize).unwrap_or(a);
+            consider(a, b, ma, ra, format!("{}-{}", materials[a].name, w.name));
+        }
+    }
+    best
+}

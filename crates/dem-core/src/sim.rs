@@ -1,0 +1,187 @@
+//! [`Simulation`]: the state, the chosen kernel and scratch buffers; `step()`.
+
+use crate::contact::{build_kernel, ContactRecord, ForceCtx, StepKernel};
+use crate::domain::Domain;
+use crate::integrate::ss;
+use crate::material::{Material, PairTable};
+use crate::neighbor::NeighborList;
+use crate::scene::{DampingVelocity, Scene};
+use crate::state::{Particles, V3};
+use crate::walls::Wall;
+
+/// A runtime failure, naming the particle, step and time.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum StepError {
+    /// Position, velocity or spin became NaN or infinite.
+    #[error("particle {id}: non-finite state at step {step} (t = {time:.6e} s); the time step is too large for the contact stiffness or the input is invalid")]
+    NonFinite {
+        /// Particle id.
+        id: u64,
+        /// Step.
+        step: u64,
+        /// Time, s.
+        time: f64,
+    },
+}
+
+/// A running soft-sphere simulation.
+pub struct Simulation {
+    /// Particle state.
+    pub particles: Particles,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Box.
+    pub domain: Domain,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Pair parameters.
+    pub table: PairTable,
+    /// Uniform gravity, m/s^2.
+    pub gravity: V3,
+    /// Time step, s.
+    pub dt: f64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub step_count: u64,
+    /// Velocities seen by the dashpots.
+    pub damping_velocity: DampingVelocity,
+    nl: NeighborList,
+    kernel: Box<dyn StepKernel>,
+    vel_pred: Vec<V3>,
+    omega_pred: Vec<V3>,
+    forces_ready: bool,
+}
+
+impl Simulation {
+    /// Builds the simulation of a validated scene, choosing the contact kernel once.
+    pub fn new(scene: &Scene) -> Self {
+        let kernel = build_kernel(
+            scene.materials[0].normal,
+            scene.uses_friction.then_some(scene.overflow),
+            scene.uses_rolling,
+            scene.uses_twisting,
+        );
+        let n = scene.particles.len();
+        Simulation {
+            particles: scene.particles.clone(),
+            walls: scene.walls.clone(),
+            domain: scene.domain.clone(),
+            materials: scene.materials.clone(),
+            table: PairTable::new(&scene.materials, &scene.overrides),
+            gravity: scene.gravity,
+            dt: scene.dt,
+            time: 0.0,
+            step_count: 0,
+            damping_velocity: scene.damping_velocity,
+            nl: NeighborList::new(scene.skin),
+            kernel,
+            vel_pred: vec![V3::zeros(); n],
+            omega_pred: vec![V3::zeros(); n],
+            forces_ready: false,
+        }
+    }
+
+    /// The contact law combination in use.
+    pub fn kernel_name(&self) -> String {
+        self.kernel.describe()
+    }
+
+    /// Bytes of contact history per contact.
+    pub fn history_bytes(&self) -> usize {
+        self.kernel.history_bytes()
+    }
+
+    /// Neighbour-list builds so far.
+    pub fn neighbor_builds(&self) -> u64 {
+        self.nl.builds
+    }
+
+    fn update_neighbors(&mut self) {
+        if self.nl.needs_rebuild(&self.particles.pos, &self.domain) {
+            let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
+            self.kernel.carry_history(&self.nl, &old);
+        }
+    }
+
+    /// Evaluates forces at the current state; `stretch` false evaluates without advancing the
+    /// springs (the initial evaluation).
+    fn compute_forces(&mut self, stretch: bool) {
+        let p = &mut self.particles;
+        let (vel, omega) = if stretch { (&self.vel_pred[..], &self.omega_pred[..]) } else { (&p.vel[..], &p.omega[..]) };
+        let ctx = ForceCtx {
+            pos: &p.pos,
+            vel,
+            omega,
+            radius: &p.radius,
+            mass: &p.mass,
+            material: &p.material,
+            nl: &self.nl,
+            walls: &self.walls,
+            domain: &self.domain,
+            table: &self.table,
+            gravity: self.gravity,
+            dt: if stretch { self.dt } else { 0.0 },
+            t: self.time,
+        };
+        self.kernel.forces(&ctx, &mut p.force, &mut p.torque);
+    }
+
+    /// Advances one step of dt.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        if !self.forces_ready {
+            self.update_neighbors();
+            self.compute_forces(false);
+            self.forces_ready = true;
+        }
+        let predict = self.damping_velocity == DampingVelocity::Predicted;
+        ss::kick_drift(&mut self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred);
+        self.time = (self.step_count + 1) as f64 * self.dt;
+        self.update_neighbors(); // rebuilds only past skin/2
+        self.compute_forces(true);
+        let bad = ss::kick(&mut self.particles, self.dt);
+        self.step_count += 1;
+        if let Some(i) = bad {
+            return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });
+        }
+        Ok(())
+    }
+
+    /// Advances `n` steps.
+    pub fn steps(&mut self, n: u64) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Every current contact, with overlap, force on p and elastic energy.
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        if self.nl.start.len() != self.particles.len() + 1 {
+            let mut nl = NeighborList::new(self.nl.skin);
+            nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
+            return self.contacts_with(&nl);
+        }
+        self.contacts_with(&self.nl)
+    }
+
+    fn contacts_with(&self, nl: &NeighborList) -> Vec<ContactRecord> {
+        let p = &self.particles;
+        let ctx = ForceCtx {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+            mass: &p.mass,
+            material: &p.material,
+            nl,
+            walls: &self.walls,
+            domain: &self.domain,
+            table: &self.table,
+            gravity: self.gravity,
+            dt: 0.0,
+            t: self.time,
+        };
+        self.kernel.contacts(&ctx)
+    }
+}
