@@ -84,16 +84,22 @@ fn print_check(s: &Scene) {
 }
 
 fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool) -> ExitCode {
-    if let Some(t) = threads {
-        if t == 0 {
-            eprintln!("error: --threads must be at least 1");
-            return ExitCode::from(2);
-        }
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t).build_global() {
-            eprintln!("error: cannot start {t} threads: {e}");
+    if threads == Some(0) {
+        eprintln!("error: --threads must be at least 1");
+        return ExitCode::from(2);
+    }
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot start the worker threads: {e}");
             return ExitCode::from(1);
         }
-    }
+    };
+    // The whole run lives on the pool, so parallel loops start without waking another thread.
+    pool.install(|| run_on_pool(path, out, set, quiet))
+}
+
+fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -> ExitCode {
     let scene = match Scene::load(path, set) {
         Ok(s) => s,
         Err(e) => {

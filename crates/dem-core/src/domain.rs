@@ -12,6 +12,8 @@ pub struct Domain {
     pub max: V3,
     /// Periodic flags for x, y, z.
     pub periodic: [bool; 3],
+    /// True when some axis is periodic.
+    any: bool,
     /// Period per axis (0 on open axes).
     len: [f64; 3],
     /// 1 / period (0 on open axes).
@@ -29,7 +31,7 @@ impl Domain {
                 inv[k] = 1.0 / len[k];
             }
         }
-        Domain { min, max, periodic, len, inv }
+        Domain { min, max, periodic, any: periodic.iter().any(|&p| p), len, inv }
     }
 
     /// An open domain (no periodic axis).
@@ -39,7 +41,7 @@ impl Domain {
 
     /// True when some axis is periodic.
     pub fn any_periodic(&self) -> bool {
-        self.periodic.iter().any(|&p| p)
+        self.any
     }
 
     /// Period of axis k (0 when open).
@@ -51,6 +53,9 @@ impl Domain {
     #[inline(always)]
     pub fn delta(&self, a: &V3, b: &V3) -> V3 {
         let mut d = a - b;
+        if !self.any {
+            return d;
+        }
         for k in 0..3 {
             d[k] -= self.len[k] * (d[k] * self.inv[k]).round();
         }

@@ -50,6 +50,7 @@ pub struct Simulation {
     kernel: Box<dyn StepKernel>,
     vel_pred: Vec<V3>,
     omega_pred: Vec<V3>,
+    v_max: f64,
     forces_ready: bool,
 }
 
@@ -78,6 +79,7 @@ impl Simulation {
             kernel,
             vel_pred: vec![V3::zeros(); n],
             omega_pred: vec![V3::zeros(); n],
+            v_max: 0.0,
             forces_ready: false,
         }
     }
@@ -123,6 +125,7 @@ impl Simulation {
             gravity: self.gravity,
             dt: if stretch { self.dt } else { 0.0 },
             t: self.time,
+            v_max: self.v_max,
         };
         self.kernel.forces(&ctx, &mut p.force, &mut p.torque);
     }
@@ -135,7 +138,7 @@ impl Simulation {
             self.forces_ready = true;
         }
         let predict = self.damping_velocity == DampingVelocity::Predicted;
-        ss::kick_drift(&mut self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred);
+        self.v_max = ss::kick_drift(&mut self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred);
         self.time = (self.step_count + 1) as f64 * self.dt;
         self.update_neighbors(); // rebuilds only past skin/2
         self.compute_forces(true);
@@ -181,6 +184,7 @@ impl Simulation {
             gravity: self.gravity,
             dt: 0.0,
             t: self.time,
+            v_max: 0.0,
         };
         self.kernel.contacts(&ctx)
     }

@@ -39,6 +39,9 @@ pub struct ForceCtx<'a> {
     pub dt: f64,
     /// Time of the force evaluation, s.
     pub t: f64,
+    /// Largest particle speed, m/s: pairs closer than s_p + s_n + v_max dt are tested, so a contact
+    /// that begins within the step is found ([`Normal::window`]).
+    pub v_max: f64,
 }
 
 /// One contact, for diagnostics and the Python `contacts()`.
@@ -127,11 +130,19 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         h: &mut Hist<T, R, W>,
         p: &PairParams,
         want_energy: bool,
-    ) -> Out {
+    ) -> Option<Out> {
         let u = dv + n.cross(&w_p) * l_p + n.cross(&w_n) * l_n;
         let vn = u.dot(&n);
+        // overlap at the window edges t -+ dt/2 (it grows at the rate -vn)
+        let (x0, x1) = (x + 0.5 * vn * dt, x - 0.5 * vn * dt);
+        let nf = if x0 >= 0.0 && x1 >= 0.0 && x > 0.0 {
+            self.normal.force(x, vn, r_eff, mu, p)
+        } else if x0.max(x1) > 0.0 && dt > 0.0 {
+            self.normal.window(x0, x1, dt, r_eff, mu, p)
+        } else {
+            return None;
+        };
         let u_t = u - n * vn;
-        let nf = self.normal.force(x, vn, r_eff, mu, p);
         let g = Geom { n, overlap: x, u, w_rel: w_p - w_n, r_eff, mu, dt };
         let ft = self.tan.force(&g, u_t, &nf, &mut h.0, p);
         let m = self.roll.torque(&g, &nf, &mut h.1, p) + self.twist.torque(&g, &nf, &mut h.2, p);
@@ -144,16 +155,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         } else {
             0.0
         };
-        Out { f: n * nf.f + ft, tp: m - nxft * l_p, tn: -m - nxft * l_n, energy }
+        Some(Out { f: n * nf.f + ft, tp: m - nxft * l_p, tn: -m - nxft * l_n, energy })
     }
 
-    /// Pair i-j geometry: `Some((n, overlap, l_p, l_n))` when touching.
+    /// Pair i-j geometry: `Some((n, overlap, l_p, l_n))` when touching or about to touch within
+    /// the step (the overlap may then be negative).
     #[inline(always)]
     fn pair_geom(ctx: &ForceCtx, i: usize, j: usize) -> Option<(V3, f64, f64, f64)> {
         let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
         let r2 = d.norm_squared();
         let rs = ctx.radius[i] + ctx.radius[j];
-        if r2 >= rs * rs {
+        let reach = rs + ctx.v_max * ctx.dt;
+        if r2 >= reach * reach {
             return None;
         }
         let dist = r2.sqrt();
@@ -163,7 +176,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     #[inline(always)]
-    fn pair(&self, ctx: &ForceCtx, i: usize, j: usize, g: (V3, f64, f64, f64), h: &mut Hist<T, R, W>, e: bool) -> Out {
+    fn pair(&self, ctx: &ForceCtx, i: usize, j: usize, g: (V3, f64, f64, f64), h: &mut Hist<T, R, W>, e: bool) -> Option<Out> {
         let (n, x, l_p, l_n) = g;
         let (mi, mj) = (ctx.mass[i], ctx.mass[j]);
         let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
@@ -188,15 +201,17 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     #[inline(always)]
     fn wall(&self, ctx: &ForceCtx, i: usize, wall: &Wall, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
         let r = ctx.radius[i];
-        let Some(sp) = wall.closest(&ctx.pos[i], ctx.t, r) else {
+        let reach = r + (ctx.v_max + wall.max_normal_speed()) * ctx.dt;
+        let found = wall.closest(&ctx.pos[i], ctx.t, reach).and_then(|sp| {
+            let x = r - sp.dist;
+            let p = ctx.table.get(ctx.material[i], wall.material.unwrap_or(ctx.material[i]));
+            let dv = ctx.vel[i] - wall.velocity_at(&sp.point, ctx.t);
+            self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin(), r, ctx.mass[i], ctx.dt, h, p, e).map(|o| (o, x))
+        });
+        if found.is_none() {
             *h = Default::default();
-            return None;
-        };
-        let x = r - sp.dist;
-        let p = ctx.table.get(ctx.material[i], wall.material.unwrap_or(ctx.material[i]));
-        let dv = ctx.vel[i] - wall.velocity_at(&sp.point, ctx.t);
-        let out = self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin(), r, ctx.mass[i], ctx.dt, h, p, e);
-        Some((out, x))
+        }
+        found
     }
 }
 
@@ -230,13 +245,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
                     let kk = e - base;
-                    match Laws::<N, T, R, W>::pair_geom(ctx, i, j) {
+                    match Laws::<N, T, R, W>::pair_geom(ctx, i, j).and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false)) {
                         None => {
                             h[kk] = Default::default();
                             t[kk] = false;
                         }
-                        Some(g) => {
-                            let out = k.pair(ctx, i, j, g, &mut h[kk], false);
+                        Some(out) => {
                             o[kk] = PairOut { f: out.f, ti: out.tp, tj: out.tn };
                             t[kk] = true;
                         }
@@ -310,9 +324,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         for i in 0..n {
             for e in ctx.nl.start[i] as usize..ctx.nl.start[i + 1] as usize {
                 let j = ctx.nl.nbr[e] as usize;
-                if let Some(g) = Laws::<N, T, R, W>::pair_geom(ctx, i, j) {
+                if let Some(g) = Laws::<N, T, R, W>::pair_geom(&diag, i, j) {
                     let mut h = self.pair_hist.get(e).copied().unwrap_or_default();
-                    let o = self.laws.pair(&diag, i, j, g, &mut h, true);
+                    let Some(o) = self.laws.pair(&diag, i, j, g, &mut h, true) else { continue };
                     v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
                 }
             }

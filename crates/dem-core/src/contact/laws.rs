@@ -41,6 +41,24 @@ pub trait Normal: Copy + Send + Sync + 'static {
     fn force(&self, x: f64, vn: f64, r_eff: f64, mu: f64, p: &PairParams) -> NormalOut;
     /// Elastic energy stored at overlap `x`, J.
     fn energy(&self, x: f64, r_eff: f64, p: &PairParams) -> f64;
+    /// Dissipation potential D(x) with dD/dx = C_N(x), so the dashpot's impulse over a step in which
+    /// the overlap moves from x0 to x1 is D(x1) - D(x0).
+    fn dissipation(&self, x: f64, r_eff: f64, mu: f64, p: &PairParams) -> f64;
+
+    /// The force averaged over a step in which the contact begins or ends: the overlap moves
+    /// linearly from `x0` (t - dt/2) to `x1` (t + dt/2) and is negative at one end. The spring gives
+    /// (U(x1) - U(x0)) / (x1 - x0) and the dashpot (D(x1) - D(x0)) / dt, both of the clipped overlap,
+    /// i.e. exactly the impulse of the part of the step spent in contact. Without this, the dashpot
+    /// acts over the whole step of first and last contact, an O(dt) error in the restitution.
+    #[inline]
+    fn window(&self, x0: f64, x1: f64, dt: f64, r_eff: f64, mu: f64, p: &PairParams) -> NormalOut {
+        let (a, b) = (x0.max(0.0), x1.max(0.0));
+        let f_el = (self.energy(b, r_eff, p) - self.energy(a, r_eff, p)) / (x1 - x0);
+        let f_d = (self.dissipation(b, r_eff, mu, p) - self.dissipation(a, r_eff, mu, p)) / dt;
+        let mid = 0.5 * a.max(b);
+        let at = self.force(mid, 0.0, r_eff, mu, p);
+        NormalOut { f: f_el + f_d, ..at }
+    }
 }
 
 /// Linear spring-dashpot: F = k_N x - C_N u_n with C_N = 2 zeta sqrt(k_N mu),
@@ -57,6 +75,10 @@ impl Normal for Hooke {
     #[inline]
     fn energy(&self, x: f64, _r_eff: f64, p: &PairParams) -> f64 {
         0.5 * p.k_n * x * x
+    }
+    #[inline]
+    fn dissipation(&self, x: f64, _r_eff: f64, mu: f64, p: &PairParams) -> f64 {
+        p.damp_n * mu.sqrt() * x
     }
 }
 
@@ -78,6 +100,11 @@ impl Normal for Hertz {
     #[inline]
     fn energy(&self, x: f64, r_eff: f64, p: &PairParams) -> f64 {
         0.4 * p.k_n * (r_eff * x).sqrt() * x * x
+    }
+    #[inline]
+    fn dissipation(&self, x: f64, r_eff: f64, mu: f64, p: &PairParams) -> f64 {
+        // C_N = damp sqrt(mu) (R* x)^(1/4): D = damp sqrt(mu) R*^(1/4) (4/5) x^(5/4)
+        0.8 * p.damp_n * mu.sqrt() * (r_eff * x).sqrt().sqrt() * x
     }
 }
 

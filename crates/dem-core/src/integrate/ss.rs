@@ -14,7 +14,8 @@ use rayon::prelude::*;
 const MIN_LEN: usize = 4096;
 
 /// First half kick and drift; fills the predicted velocities `vp`, `wp` used by the force pass.
-pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3]) {
+/// Returns the largest speed among `vp`.
+pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3]) -> f64 {
     let h = 0.5 * dt;
     let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
     p.pos
@@ -25,7 +26,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp
         .zip(wp.par_iter_mut())
         .enumerate()
         .with_min_len(MIN_LEN)
-        .for_each(|(i, ((((x, v), w), vp), wp))| {
+        .map(|(i, ((((x, v), w), vp), wp))| {
             let dv = force[i] * (h / mass[i]);
             let dw = torque[i] * (h / inertia[i]);
             *v += dv;
@@ -39,7 +40,10 @@ pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp
                 *vp = *v;
                 *wp = *w;
             }
-        });
+            vp.norm_squared()
+        })
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
 }
 
 /// Second half kick. Returns the first particle slot whose state is not finite, if any.

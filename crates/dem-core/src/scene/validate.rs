@@ -12,8 +12,10 @@ use crate::walls::{Geometry, Motion, Wall};
 
 /// Steps per contact below which a fixed `dt` is refused (the largest safe dt is t_c / 10).
 pub const MIN_STEPS_PER_CONTACT: f64 = 10.0;
-/// Default fraction of the shortest contact duration used by `dt = "auto"` (50 steps per contact).
-pub const DEFAULT_DT_FRACTION: f64 = 0.02;
+/// Default fraction of the shortest contact duration used by `dt = "auto"`: 100 steps per contact,
+/// which keeps the achieved restitution within 0.5% of the requested one for eps_N in [0.1, 1]
+/// (tests/restitution_normal_impact.rs; at 50 steps the error reaches 2.5% at eps_N = 0.1).
+pub const DEFAULT_DT_FRACTION: f64 = 0.01;
 
 struct Ctx<'a> {
     spans: Spans<'a>,

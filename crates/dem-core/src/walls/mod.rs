@@ -88,6 +88,13 @@ impl Wall {
         v
     }
 
+    /// Largest speed of the surface along its own normal, m/s (translation and oscillation; a spin
+    /// about the axis of a symmetric wall does not move its surface).
+    #[inline]
+    pub fn max_normal_speed(&self) -> f64 {
+        self.motion.velocity.norm() + self.motion.amplitude * std::f64::consts::TAU * self.motion.frequency
+    }
+
     /// Angular velocity of the wall, rad/s.
     #[inline]
     pub fn spin(&self) -> V3 {
