@@ -183,7 +183,7 @@ impl Tangential for Off {
 }
 
 /// Tangential spring S with history, kept in the current tangent plane (projected and rescaled to its
-/// length each step), stretched by u_T dt; F_T = -k_T S - C_T u_T, bounded by mu_s |F_N|.
+/// length each step), stretched by u_T dt; F_T = -k_T S - C_T u_T, bounded by mu_s max(F_N, 0).
 #[derive(Clone, Copy, Debug)]
 pub struct TangentialSpring {
     /// What to do with S when |F_T| exceeds the Coulomb limit.
@@ -213,7 +213,9 @@ impl Tangential for TangentialSpring {
         *s = into_plane(*s, g.n) + u_t * g.dt;
         let c_t = p.ct_frac * nf.c_n;
         let mut f = -*s * nf.k_t - u_t * c_t;
-        let fc = p.mu_s * nf.f.abs();
+        // Coulomb needs compression: the brief pull of the unclipped dashpot at the end of a
+        // contact carries no friction.
+        let fc = p.mu_s * nf.f.max(0.0);
         let f2 = f.norm_squared();
         if f2 > fc * fc {
             f *= fc / f2.sqrt();
@@ -266,7 +268,7 @@ impl Rolling for RollingSpring {
         *th = into_plane(*th, g.n) + w_perp * g.dt;
         let k_r = 2.25 * p.mu_r * p.mu_r * g.r_eff * g.r_eff * nf.k_n;
         let mut m = -*th * k_r;
-        let mc = p.mu_r * g.r_eff * nf.f.abs();
+        let mc = p.mu_r * g.r_eff * nf.f.max(0.0);
         let m2 = m.norm_squared();
         if m2 > mc * mc {
             m *= mc / m2.sqrt();
@@ -312,7 +314,7 @@ impl Twisting for TwistingSpring {
         *phi += g.w_rel.dot(&g.n) * g.dt;
         let k = 2.25 * p.mu_t * p.mu_t * g.r_eff * g.r_eff * nf.k_n;
         let mut m = -k * *phi;
-        let mc = p.mu_t * g.r_eff * nf.f.abs();
+        let mc = p.mu_t * g.r_eff * nf.f.max(0.0);
         if m.abs() > mc {
             m = mc.copysign(m);
             *phi = if k > 0.0 { -m / k } else { 0.0 };
