@@ -21,3 +21,27 @@ pub fn v(x: V3) -> String {
 pub fn material(name: &str, extra: &str) -> String {
     format!("[[material]]\nname = \"{name}\"\ndensity = 2500.0\n{extra}\n")
 }
+
+/// Path of the `dem-cli` binary built beside the test (the test script builds it first).
+pub fn cli_path() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target directory");
+    let bin = dir.join(if cfg!(windows) { "dem-cli.exe" } else { "dem-cli" });
+    assert!(bin.exists(), "{} is missing: build it first with `cargo build --release -p dem-cli` (./test.sh does)", bin.display());
+    bin
+}
+
+/// Runs `dem-cli` with arguments; returns (exit code, stdout, stderr).
+pub fn cli(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(cli_path()).args(args).output().expect("run dem-cli");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// A fresh scratch directory under the target directory.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let d = exe.parent().and_then(|d| d.parent()).expect("target directory").join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create scratch directory");
+    d
+}

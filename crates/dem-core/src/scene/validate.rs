@@ -329,7 +329,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                     Err(placed) => c.bad(
                         key("random.count"),
                         format!(
-                            "only {placed} of {} particles fit without overlap in the box (random sequential addition); enlarge the box or lower the count",
+                            "only {placed} of {} particles fit without overlap in the box (random sequential addition, 2000 tries each); enlarge the box or lower the count",
                             r.count
                         ),
                     ),
@@ -570,7 +570,7 @@ fn radius_range(c: &mut Ctx, v: &toml::Value, key: &str) -> Option<(f64, f64)> {
 }
 
 /// Random sequential addition of spheres with the given radii into a box, on a hash grid.
-/// `Err(placed)` when 200 attempts per particle were not enough.
+/// `Err(placed)` when 2000 attempts per particle were not enough.
 fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>, usize> {
     let rmax = radii.iter().cloned().fold(0.0, f64::max);
     let h = 2.0 * rmax;
@@ -589,7 +589,7 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>,
     let mut out: Vec<V3> = Vec::with_capacity(radii.len());
     for (i, &r) in radii.iter().enumerate() {
         let mut placed = false;
-        for _ in 0..200 {
+        for _ in 0..2000 {
             let x = V3::new(rng.range(lo[0] + r, hi[0] - r), rng.range(lo[1] + r, hi[1] - r), rng.range(lo[2] + r, hi[2] - r));
             let cc = cell(&x);
             let mut free = true;

@@ -1,0 +1,138 @@
+//! Bad input: each class of error gives a message that names the file, line, column and key and
+//! says what would be valid, exits with status 2, and never panics.
+
+use dem_suite::{cli, scratch};
+
+const GOOD: &str = r#"[simulation]
+dt = "auto"
+duration = 0.001
+
+[[material]]
+name = "glass"
+density = 2500.0
+stiffness = 2000.0
+restitution = 0.5
+
+[[particles]]
+material = "glass"
+radius = 0.5e-3
+positions = [[0.0, 0.0, 0.001], [0.0, 0.0, 0.003]]
+
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+"#;
+
+/// Writes `text` as a scene, runs `dem-cli check` and `dem-cli run` on it, and checks both fail
+/// with status 2 and a message containing every `expect` string.
+fn rejects(name: &str, text: &str, expect: &[&str]) {
+    let dir = scratch(&format!("bad-{name}"));
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    for args in [vec!["check", path.to_str().unwrap()], vec!["run", path.to_str().unwrap(), "--out", dir.to_str().unwrap()]] {
+        let cmd = args[0];
+        let (code, _, err) = cli(&args);
+        assert_eq!(code, 2, "{name} ({cmd}): exit status {code}, stderr:\n{err}");
+        assert!(!err.contains("panicked"), "{name} ({cmd}) panicked:\n{err}");
+        for e in expect {
+            assert!(err.contains(e), "{name} ({cmd}): message lacks {e:?}:\n{err}");
+        }
+    }
+    assert!(!dir.join(format!("{name}.h5")).exists(), "{name}: no output may be written for a rejected scene");
+}
+
+#[test]
+fn the_good_scene_is_accepted() {
+    let dir = scratch("good");
+    let path = dir.join("good.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    let (code, out, err) = cli(&["check", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("particles        2"), "{out}");
+}
+
+#[test]
+fn unknown_key_names_line_column_and_suggests() {
+    let text = GOOD.replace("restitution = 0.5", "restitusion = 0.5");
+    rejects("unknown-key", &text, &["unknown key `restitusion` in [[material]]", "unknown-key.toml:9:1", "did you mean `restitution`?"]);
+}
+
+#[test]
+fn unknown_section_key_lists_valid_keys() {
+    let text = GOOD.replace("duration = 0.001", "duration = 0.001\nthreads = 4");
+    rejects("unknown-sim-key", &text, &["unknown key `threads` in [simulation]", ":4:1", "valid keys here:", "`duration`"]);
+}
+
+#[test]
+fn negative_radius() {
+    let text = GOOD.replace("radius = 0.5e-3", "radius = -0.5e-3");
+    rejects("negative-radius", &text, &["`particles[0].radius`", "positive radius", "negative-radius.toml:13:10"]);
+}
+
+#[test]
+fn restitution_above_one() {
+    let text = GOOD.replace("restitution = 0.5", "restitution = 1.5");
+    rejects("restitution", &text, &["`material[0].restitution`", "must be in [0, 1]", "restitution.toml:9:15"]);
+}
+
+#[test]
+fn overlapping_particles() {
+    let text = GOOD.replace("[0.0, 0.0, 0.003]", "[0.0, 0.0, 0.0015]");
+    rejects("overlap", &text, &["overlap at the start", "particles 0 and 1", "overlap-tolerance"]);
+}
+
+#[test]
+fn dt_too_large_names_the_largest_safe_value() {
+    let text = GOOD.replace("dt = \"auto\"", "dt = 1.0e-4");
+    rejects("dt", &text, &["`simulation.dt`", "largest safe value is", "dt.toml:2:6"]);
+}
+
+#[test]
+fn unknown_material_suggests_the_defined_one() {
+    let text = GOOD.replace("material = \"glass\"", "material = \"glas\"");
+    rejects("material", &text, &["no material named \"glas\"", "did you mean \"glass\"?", "material.toml:12:12"]);
+}
+
+#[test]
+fn wrong_type() {
+    let text = GOOD.replace("density = 2500.0", "density = \"heavy\"");
+    rejects("type", &text, &["invalid type", "type.toml:7:11"]);
+}
+
+#[test]
+fn syntax_error() {
+    let text = GOOD.replace("density = 2500.0", "density = 2500.0 kg");
+    rejects("syntax", &text, &["syntax.toml:7:"]);
+}
+
+#[test]
+fn several_errors_are_reported_together() {
+    let text = GOOD.replace("restitution = 0.5", "restitution = -1.0").replace("radius = 0.5e-3", "radius = 0.0").replace("duration = 0.001", "duration = -1.0");
+    rejects("several", &text, &["`simulation.duration`", "`material[0].restitution`", "`particles[0].radius`"]);
+}
+
+#[test]
+fn missing_file() {
+    let (code, _, err) = cli(&["run", "/nonexistent/scene.toml"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/scene.toml") && err.contains("cannot read the scene file"), "{err}");
+}
+
+#[test]
+fn bad_override() {
+    let dir = scratch("override");
+    let path = dir.join("o.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    let (code, _, err) = cli(&["check", path.to_str().unwrap(), "--set", "simulation.dt=-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("`simulation.dt`") && err.contains("positive number of seconds"), "{err}");
+    let (code, out, err) = cli(&["check", path.to_str().unwrap(), "--set", "material.0.restitution=0.9"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("contact duration"), "{out}");
+}
+
+#[test]
+fn zero_orientation_vector() {
+    let text = GOOD.replace("orient = [0.0, 0.0, 1.0]", "orient = [0.0, 0.0, 0.0]");
+    rejects("orient", &text, &["`wall[0].orient`", "non-zero vector"]);
+}

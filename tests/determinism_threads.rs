@@ -1,0 +1,92 @@
+//! The same scene and seed give bit-identical results with 1 thread and with 2: pair forces are
+//! summed per particle in a fixed order, reductions are order-independent (max) or sequential.
+
+use dem_suite::{cli, scratch, sim};
+
+const SCENE: &str = r#"
+[simulation]
+duration = 0.004
+gravity = [0.0, 0.0, -9.81]
+seed = 11
+
+[output]
+interval = 0.001
+
+[[material]]
+name = "a"
+density = 2500.0
+stiffness = 2000.0
+restitution = 0.5
+tangential-damping = 0.5
+friction = 0.5
+rolling-friction = 0.05
+twisting-friction = 0.05
+
+[[particles]]
+material = "a"
+radius = { min = 0.4e-3, max = 0.6e-3 }
+random = { region = { box = { min = [0.0, 0.0, 0.0], max = [0.02, 0.02, 0.02] } }, count = 2500 }
+velocity = [0.05, 0.0, 2.0]
+
+[[particles]]
+material = "a"
+radius = { min = 0.4e-3, max = 0.6e-3 }
+random = { region = { box = { min = [0.0, 0.0, 0.0201], max = [0.02, 0.02, 0.04] } }, count = 2500 }
+velocity = [-0.05, 0.0, -2.0]
+
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+[[wall]]
+type = "plane"
+orient = [1.0, 0.0, 0.0]
+[[wall]]
+type = "plane"
+origin = [0.02, 0.0, 0.0]
+orient = [-1.0, 0.0, 0.0]
+"#;
+
+fn bits(s: &dem_core::Simulation) -> Vec<u64> {
+    let p = &s.particles;
+    p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
+}
+
+#[test]
+fn state_is_bit_identical_for_1_and_2_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = sim(SCENE);
+            s.steps(6000).unwrap();
+            (bits(&s), s.observe())
+        })
+    };
+    let (a, oa) = run(1);
+    let (b, ob) = run(2);
+    assert!(oa.contacts > 200, "the test needs many contacts ({})", oa.contacts);
+    assert_eq!(oa, ob, "observables differ between 1 and 2 threads");
+    assert!(a == b, "state differs between 1 and 2 threads");
+}
+
+#[test]
+fn cli_output_is_bit_identical_for_1_and_2_threads() {
+    let dir = scratch("determinism");
+    let scene = dir.join("det.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let mut frames = vec![];
+    for t in ["1", "2"] {
+        let out = dir.join(format!("t{t}"));
+        let (code, _, err) = cli(&["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", t, "--quiet"]);
+        assert_eq!(code, 0, "dem-cli failed: {err}");
+        let f = hdf5::File::open(out.join("det.h5")).unwrap();
+        let mut all = vec![];
+        for name in ["position", "velocity", "angular_velocity"] {
+            let v: Vec<f64> = f.dataset(&format!("particles/all/{name}/value")).unwrap().read_raw().unwrap();
+            all.extend(v.iter().map(|x| x.to_bits()));
+        }
+        let ke: Vec<f64> = f.dataset("observables/kinetic_energy/value").unwrap().read_raw().unwrap();
+        assert_eq!(ke.len(), 5, "frames at t = 0, 1, 2, 3, 4 ms");
+        frames.push(all);
+    }
+    assert!(frames[0] == frames[1], "HDF5 trajectories differ between --threads 1 and --threads 2");
+}
