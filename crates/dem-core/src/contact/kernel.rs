@@ -5,7 +5,7 @@ use crate::domain::Domain;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList};
 use crate::state::V3;
-use crate::walls::Wall;
+use crate::walls::{Placed, Wall};
 use rayon::prelude::*;
 
 /// Particles per parallel task.
@@ -99,6 +99,7 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     pair_out: Vec<PairOut>,
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
+    wall_touch: Vec<bool>,
 }
 
 /// Result of one contact evaluation on p: force, torque on p, torque on n.
@@ -199,19 +200,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     #[inline(always)]
-    fn wall(&self, ctx: &ForceCtx, i: usize, wall: &Wall, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
+    fn wall(&self, ctx: &ForceCtx, i: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
         let r = ctx.radius[i];
-        let reach = r + (ctx.v_max + wall.max_normal_speed()) * ctx.dt;
-        let found = wall.closest(&ctx.pos[i], ctx.t, reach).and_then(|sp| {
-            let x = r - sp.dist;
-            let p = ctx.table.get(ctx.material[i], wall.material.unwrap_or(ctx.material[i]));
-            let dv = ctx.vel[i] - wall.velocity_at(&sp.point, ctx.t);
-            self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin(), r, ctx.mass[i], ctx.dt, h, p, e).map(|o| (o, x))
-        });
-        if found.is_none() {
-            *h = Default::default();
-        }
-        found
+        let reach = r + (ctx.v_max + wall.normal_speed) * ctx.dt;
+        let sp = wall.closest(&ctx.pos[i], reach)?;
+        let x = r - sp.dist;
+        let p = ctx.table.get(ctx.material[i], wall.wall.material.unwrap_or(ctx.material[i]));
+        let dv = ctx.vel[i] - wall.velocity_at(&sp.point);
+        self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin, r, ctx.mass[i], ctx.dt, h, p, e).map(|o| (o, x))
     }
 }
 
@@ -225,6 +221,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.touch.resize(m, false);
         let nw = ctx.walls.len();
         self.wall_hist.resize(n * nw, Default::default());
+        self.wall_touch.resize(n * nw, false);
+        let placed: Vec<Placed> = ctx.walls.iter().map(|w| w.at(ctx.t)).collect();
 
         // Pass 1, over pairs: each task owns the entries of a block of particles.
         let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
@@ -261,15 +259,23 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 
         // Pass 2, over particles: gravity, walls, then the pair sums in a fixed order.
         let (out, touch) = (&self.pair_out, &self.touch);
-        let wall_hist = &mut self.wall_hist;
-        let walls = ctx.walls;
-        let body = |i: usize, f: &mut V3, tq: &mut V3, wh: &mut [Hist<T, R, W>]| {
+        let (wall_hist, wall_touch) = (&mut self.wall_hist, &mut self.wall_touch);
+        let body = |i: usize, f: &mut V3, tq: &mut V3, wh: &mut [Hist<T, R, W>], wt: &mut [bool]| {
             let mut fi = ctx.gravity * ctx.mass[i];
             let mut ti = V3::zeros();
-            for (w, wall) in walls.iter().enumerate() {
-                if let Some((o, _)) = k.wall(ctx, i, wall, &mut wh[w], false) {
-                    fi += o.f;
-                    ti += o.tp;
+            for (w, wall) in placed.iter().enumerate() {
+                match k.wall(ctx, i, wall, &mut wh[w], false) {
+                    Some((o, _)) => {
+                        fi += o.f;
+                        ti += o.tp;
+                        wt[w] = true;
+                    }
+                    None if wt[w] => {
+                        // the contact ended: forget its history
+                        wh[w] = Default::default();
+                        wt[w] = false;
+                    }
+                    None => {}
                 }
             }
             for e in nl.start[i] as usize..nl.start[i + 1] as usize {
@@ -290,16 +296,17 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         if nw == 0 {
             force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, tq))| {
-                body(i, f, tq, &mut [])
+                body(i, f, tq, &mut [], &mut [])
             });
         } else {
             force
                 .par_iter_mut()
                 .zip(torque.par_iter_mut())
                 .zip(wall_hist.par_chunks_mut(nw))
+                .zip(wall_touch.par_chunks_mut(nw))
                 .enumerate()
                 .with_min_len(CHUNK)
-                .for_each(|(i, ((f, tq), wh))| body(i, f, tq, wh));
+                .for_each(|(i, (((f, tq), wh), wt))| body(i, f, tq, wh, wt));
         }
     }
 
@@ -332,7 +339,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
             for (w, wall) in ctx.walls.iter().enumerate() {
                 let mut h = self.wall_hist.get(i * ctx.walls.len() + w).copied().unwrap_or_default();
-                if let Some((o, x)) = self.laws.wall(&diag, i, wall, &mut h, true) {
+                if let Some((o, x)) = self.laws.wall(&diag, i, &wall.at(ctx.t), &mut h, true) {
                     v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
                 }
             }
@@ -366,6 +373,7 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             pair_out: vec![],
             touch: vec![],
             wall_hist: vec![],
+            wall_touch: vec![],
         })
     }
     macro_rules! pick {

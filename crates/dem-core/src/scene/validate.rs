@@ -418,7 +418,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     }
 
     // output
-    let interval = raw.output.as_ref().and_then(|o| o.interval).unwrap_or(s.duration / 100.0);
+    let interval = raw.output.as_ref().and_then(|o| o.interval).unwrap_or(if s.duration > 0.0 { s.duration / 100.0 } else { 1.0 });
     c.check(interval.is_finite() && interval > 0.0, "output.interval", "must be a positive number of simulated seconds");
     let mut formats = Vec::new();
     for (k, f) in raw.output.as_ref().and_then(|o| o.formats.clone()).unwrap_or_else(|| vec!["hdf5".into()]).iter().enumerate() {

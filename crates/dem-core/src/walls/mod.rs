@@ -61,7 +61,61 @@ pub struct SurfacePoint {
     pub dist: f64,
 }
 
+/// A wall at one instant: its origin, surface velocity and spin evaluated once per step.
+#[derive(Clone, Copy, Debug)]
+pub struct Placed<'a> {
+    /// The wall.
+    pub wall: &'a Wall,
+    /// Origin at this time, m.
+    pub origin: V3,
+    /// Translational velocity (drift plus oscillation) at this time, m/s.
+    pub velocity: V3,
+    /// Angular velocity, rad/s.
+    pub spin: V3,
+    /// Largest normal speed of the surface, m/s.
+    pub normal_speed: f64,
+}
+
+impl Placed<'_> {
+    /// Closest surface point to `x`, if within `reach` of it.
+    #[inline(always)]
+    pub fn closest(&self, x: &V3, reach: f64) -> Option<SurfacePoint> {
+        let w = self.wall;
+        match w.geometry {
+            Geometry::Plane => {
+                let d = (x - self.origin).dot(&w.orient);
+                if d.abs() >= reach {
+                    return None;
+                }
+                let normal = if d >= 0.0 { w.orient } else { -w.orient };
+                Some(SurfacePoint { point: x - w.orient * d, normal, dist: d.abs() })
+            }
+        }
+    }
+
+    /// Velocity of the wall's material point at `c`, m/s.
+    #[inline(always)]
+    pub fn velocity_at(&self, c: &V3) -> V3 {
+        if self.wall.motion.angular_speed != 0.0 {
+            self.velocity + self.spin.cross(&(c - self.origin))
+        } else {
+            self.velocity
+        }
+    }
+}
+
 impl Wall {
+    /// The wall at time t.
+    pub fn at(&self, t: f64) -> Placed<'_> {
+        let m = &self.motion;
+        let mut velocity = m.velocity;
+        if m.amplitude != 0.0 {
+            let w = std::f64::consts::TAU * m.frequency;
+            velocity += self.orient * (m.amplitude * w * (w * t).cos());
+        }
+        Placed { wall: self, origin: self.origin_at(t), velocity, spin: self.spin(), normal_speed: self.max_normal_speed() }
+    }
+
     /// Origin at time t, s.
     #[inline]
     pub fn origin_at(&self, t: f64) -> V3 {
@@ -74,18 +128,8 @@ impl Wall {
     }
 
     /// Velocity of the wall's material point at `c` at time t, m/s.
-    #[inline]
     pub fn velocity_at(&self, c: &V3, t: f64) -> V3 {
-        let m = &self.motion;
-        let mut v = m.velocity;
-        if m.amplitude != 0.0 {
-            let w = std::f64::consts::TAU * m.frequency;
-            v += self.orient * (m.amplitude * w * (w * t).cos());
-        }
-        if m.angular_speed != 0.0 {
-            v += (self.orient * m.angular_speed).cross(&(c - self.origin_at(t)));
-        }
-        v
+        self.at(t).velocity_at(c)
     }
 
     /// Largest speed of the surface along its own normal, m/s (translation and oscillation; a spin
@@ -102,18 +146,8 @@ impl Wall {
     }
 
     /// Closest surface point to `x` at time `t`, if within `reach` of it.
-    #[inline]
     pub fn closest(&self, x: &V3, t: f64, reach: f64) -> Option<SurfacePoint> {
-        match self.geometry {
-            Geometry::Plane => {
-                let d = (x - self.origin_at(t)).dot(&self.orient);
-                if d.abs() >= reach {
-                    return None;
-                }
-                let normal = if d >= 0.0 { self.orient } else { -self.orient };
-                Some(SurfacePoint { point: x - self.orient * d, normal, dist: d.abs() })
-            }
-        }
+        self.at(t).closest(x, reach)
     }
 }
 
