@@ -1,6 +1,6 @@
 //! [`Simulation`]: the state, the chosen kernel and scratch buffers; `step()`.
 
-use crate::contact::{build_kernel, ContactRecord, ForceCtx, StepKernel};
+use crate::contact::{build_kernel, ContactRecord, ForceCtx, Kick, StepKernel};
 use crate::domain::Domain;
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
@@ -99,22 +99,26 @@ impl Simulation {
         self.nl.builds
     }
 
-    fn update_neighbors(&mut self) {
-        if self.nl.needs_rebuild(&self.particles.pos, &self.domain) {
+    fn update_neighbors(&mut self, max_disp2: f64) {
+        if self.nl.stale(max_disp2, self.particles.len()) {
             let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
             self.kernel.carry_history(&self.nl, &old);
         }
     }
 
-    /// Evaluates forces at the current state; `stretch` false evaluates without advancing the
-    /// springs (the initial evaluation).
-    fn compute_forces(&mut self, stretch: bool) {
+    /// Evaluates forces at the current state. `stretch` false evaluates without advancing the
+    /// springs and without the closing kick (the initial evaluation); true also applies the
+    /// closing half kick and returns the first non-finite particle.
+    fn compute_forces(&mut self, stretch: bool) -> Option<usize> {
         let p = &mut self.particles;
-        let (vel, omega) = if stretch { (&self.vel_pred[..], &self.omega_pred[..]) } else { (&p.vel[..], &p.omega[..]) };
+        if !stretch {
+            self.vel_pred.clone_from(&p.vel);
+            self.omega_pred.clone_from(&p.omega);
+        }
         let ctx = ForceCtx {
             pos: &p.pos,
-            vel,
-            omega,
+            vel: &self.vel_pred,
+            omega: &self.omega_pred,
             radius: &p.radius,
             mass: &p.mass,
             material: &p.material,
@@ -127,22 +131,31 @@ impl Simulation {
             t: self.time,
             v_max: self.v_max,
         };
-        self.kernel.forces(&ctx, &mut p.force, &mut p.torque);
+        let kick = stretch.then_some(Kick { vel: &mut p.vel, omega: &mut p.omega, inertia: &p.inertia, half_dt: 0.5 * self.dt });
+        self.kernel.forces(&ctx, &mut p.force, &mut p.torque, kick)
     }
 
     /// Advances one step of dt.
     pub fn step(&mut self) -> Result<(), StepError> {
         if !self.forces_ready {
-            self.update_neighbors();
+            self.update_neighbors(f64::INFINITY);
             self.compute_forces(false);
             self.forces_ready = true;
         }
         let predict = self.damping_velocity == DampingVelocity::Predicted;
-        self.v_max = ss::kick_drift(&mut self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred);
+        let (v_max, disp2) = ss::kick_drift(
+            &mut self.particles,
+            self.dt,
+            &self.domain,
+            predict,
+            &mut self.vel_pred,
+            &mut self.omega_pred,
+            self.nl.reference(),
+        );
+        self.v_max = v_max;
         self.time = (self.step_count + 1) as f64 * self.dt;
-        self.update_neighbors(); // rebuilds only past skin/2
-        self.compute_forces(true);
-        let bad = ss::kick(&mut self.particles, self.dt);
+        self.update_neighbors(disp2); // rebuilds only past skin/2
+        let bad = self.compute_forces(true); // forces at t + dt, then the closing half kick
         self.step_count += 1;
         if let Some(i) = bad {
             return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });

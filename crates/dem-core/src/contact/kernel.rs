@@ -44,6 +44,29 @@ pub struct ForceCtx<'a> {
     pub v_max: f64,
 }
 
+/// The closing half kick v += F/m dt/2, w += T/I dt/2, fused into the force pass.
+pub struct Kick<'a> {
+    /// Velocities to kick.
+    pub vel: &'a mut [V3],
+    /// Angular velocities to kick.
+    pub omega: &'a mut [V3],
+    /// Moments of inertia.
+    pub inertia: &'a [f64],
+    /// dt / 2, s.
+    pub half_dt: f64,
+}
+
+/// Splits `s` into consecutive chunks of the given sizes.
+fn split_chunks<T>(mut s: &mut [T], sizes: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+    let mut v = Vec::new();
+    for len in sizes {
+        let (a, b) = std::mem::take(&mut s).split_at_mut(len);
+        v.push(a);
+        s = b;
+    }
+    v
+}
+
 /// One contact, for diagnostics and the Python `contacts()`.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactRecord {
@@ -63,8 +86,10 @@ pub struct ContactRecord {
 
 /// The per-scene contact kernel behind one virtual call per step.
 pub trait StepKernel: Send + Sync {
-    /// Computes the total force and torque on every particle (contacts, walls, gravity).
-    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3]);
+    /// Computes the total force and torque on every particle (contacts, walls, gravity), then
+    /// applies the closing half kick if one is given. Returns the first particle whose state is
+    /// not finite after the kick.
+    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3], kick: Option<Kick>) -> Option<usize>;
     /// Carries contact history over a neighbour-list rebuild.
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList);
     /// Every current contact with its force and elastic energy (no state is changed).
@@ -212,7 +237,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
 }
 
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
-    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3]) {
+    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3], kick: Option<Kick>) -> Option<usize> {
         let n = ctx.pos.len();
         let nl = ctx.nl;
         let m = nl.nbr.len();
@@ -257,57 +282,81 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
         });
 
-        // Pass 2, over particles: gravity, walls, then the pair sums in a fixed order.
+        // Pass 2, over particles: gravity, walls, then the pair sums in a fixed order (partner
+        // entries by increasing i, then own entries by increasing j), then the closing half kick
+        // fused in, so a step has three parallel regions instead of five.
         let (out, touch) = (&self.pair_out, &self.touch);
-        let (wall_hist, wall_touch) = (&mut self.wall_hist, &mut self.wall_touch);
-        let body = |i: usize, f: &mut V3, tq: &mut V3, wh: &mut [Hist<T, R, W>], wt: &mut [bool]| {
-            let mut fi = ctx.gravity * ctx.mass[i];
-            let mut ti = V3::zeros();
-            for (w, wall) in placed.iter().enumerate() {
-                match k.wall(ctx, i, wall, &mut wh[w], false) {
-                    Some((o, _)) => {
-                        fi += o.f;
-                        ti += o.tp;
-                        wt[w] = true;
-                    }
-                    None if wt[w] => {
-                        // the contact ended: forget its history
-                        wh[w] = Default::default();
-                        wt[w] = false;
-                    }
-                    None => {}
-                }
-            }
-            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
-                if touch[e] {
-                    fi += out[e].f;
-                    ti += out[e].ti;
-                }
-            }
-            for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
-                let e = nl.rev_entry[r] as usize;
-                if touch[e] {
-                    fi -= out[e].f;
-                    ti += out[e].tj;
-                }
-            }
-            *f = fi;
-            *tq = ti;
+        let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
+        let f_chunks = split_chunks(force, sizes());
+        let t_chunks = split_chunks(torque, sizes());
+        let wh_chunks = split_chunks(&mut self.wall_hist, sizes().map(|s| s * nw));
+        let wt_chunks = split_chunks(&mut self.wall_touch, sizes().map(|s| s * nw));
+        let (mut v_chunks, mut w_chunks, half, inertia): (Vec<Option<&mut [V3]>>, Vec<Option<&mut [V3]>>, f64, &[f64]) = match kick {
+            Some(Kick { vel, omega, inertia, half_dt }) => (
+                split_chunks(vel, sizes()).into_iter().map(Some).collect(),
+                split_chunks(omega, sizes()).into_iter().map(Some).collect(),
+                half_dt,
+                inertia,
+            ),
+            None => (vec![], vec![], 0.0, &[]),
         };
-        if nw == 0 {
-            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, tq))| {
-                body(i, f, tq, &mut [], &mut [])
-            });
-        } else {
-            force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .zip(wall_hist.par_chunks_mut(nw))
-                .zip(wall_touch.par_chunks_mut(nw))
-                .enumerate()
-                .with_min_len(CHUNK)
-                .for_each(|(i, (((f, tq), wh), wt))| body(i, f, tq, wh, wt));
-        }
+        v_chunks.resize_with(f_chunks.len(), || None);
+        w_chunks.resize_with(f_chunks.len(), || None);
+        let tasks: Vec<_> =
+            f_chunks.into_iter().zip(t_chunks).zip(wh_chunks).zip(wt_chunks).zip(v_chunks.into_iter().zip(w_chunks)).enumerate().collect();
+        tasks
+            .into_par_iter()
+            .map(|(c, ((((fc, tc), wh), wt), (mut vc, mut wc)))| {
+                let c0 = c * CHUNK;
+                let mut bad = usize::MAX;
+                for (a, (f, tq)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    let i = c0 + a;
+                    let mut fi = ctx.gravity * ctx.mass[i];
+                    let mut ti = V3::zeros();
+                    for (w, wall) in placed.iter().enumerate() {
+                        let slot = a * nw + w;
+                        match k.wall(ctx, i, wall, &mut wh[slot], false) {
+                            Some((o, _)) => {
+                                fi += o.f;
+                                ti += o.tp;
+                                wt[slot] = true;
+                            }
+                            None if wt[slot] => {
+                                // the contact ended: forget its history
+                                wh[slot] = Default::default();
+                                wt[slot] = false;
+                            }
+                            None => {}
+                        }
+                    }
+                    for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
+                        let e = nl.rev_entry[r] as usize;
+                        if touch[e] {
+                            fi -= out[e].f;
+                            ti += out[e].tj;
+                        }
+                    }
+                    for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                        if touch[e] {
+                            fi += out[e].f;
+                            ti += out[e].ti;
+                        }
+                    }
+                    *f = fi;
+                    *tq = ti;
+                    if let (Some(v), Some(w)) = (vc.as_deref_mut(), wc.as_deref_mut()) {
+                        v[a] += fi * (half / ctx.mass[i]);
+                        w[a] += ti * (half / inertia[i]);
+                        let ok = v[a].iter().chain(w[a].iter()).chain(ctx.pos[i].iter()).all(|x| x.is_finite());
+                        if !ok && bad == usize::MAX {
+                            bad = i;
+                        }
+                    }
+                }
+                bad
+            })
+            .min()
+            .filter(|&i| i != usize::MAX)
     }
 
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList) {

@@ -3,7 +3,7 @@
 //! One step from (x_n, v_n, F_n):
 //!   v_{n+1/2} = v_n + F_n / m dt/2,   x_{n+1} = x_n + v_{n+1/2} dt      ([`kick_drift`])
 //!   F_{n+1} = F(x_{n+1}, v*)                                           (the contact kernel)
-//!   v_{n+1} = v_{n+1/2} + F_{n+1} / m dt/2                             ([`kick`])
+//!   v_{n+1} = v_{n+1/2} + F_{n+1} / m dt/2                             ([`crate::contact::Kick`])
 //! and likewise for w with torque / I. The dashpots see v* = v_{n+1/2} + F_n / m dt/2, a prediction
 //! of v_{n+1} that makes the damping second order in dt ([`crate::scene::DampingVelocity`]).
 
@@ -14,11 +14,23 @@ use rayon::prelude::*;
 const MIN_LEN: usize = 4096;
 
 /// First half kick and drift; fills the predicted velocities `vp`, `wp` used by the force pass.
-/// Returns the largest speed among `vp`.
-pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3]) -> f64 {
+/// Returns the largest speed among `vp` and the largest squared displacement from `x_ref` (the
+/// positions at the last neighbour build; infinite when it does not match), so the rebuild test
+/// needs no pass of its own.
+pub fn kick_drift(
+    p: &mut Particles,
+    dt: f64,
+    domain: &Domain,
+    predict: bool,
+    vp: &mut [V3],
+    wp: &mut [V3],
+    x_ref: &[V3],
+) -> (f64, f64) {
+    let have_ref = x_ref.len() == p.pos.len();
     let h = 0.5 * dt;
     let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
-    p.pos
+    let (v2, d2) = p
+        .pos
         .par_iter_mut()
         .zip(p.vel.par_iter_mut())
         .zip(p.omega.par_iter_mut())
@@ -40,27 +52,10 @@ pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp
                 *vp = *v;
                 *wp = *w;
             }
-            vp.norm_squared()
+            let disp2 = if have_ref { domain.delta(x, &x_ref[i]).norm_squared() } else { f64::INFINITY };
+            (vp.norm_squared(), disp2)
         })
-        .reduce(|| 0.0, f64::max)
-        .sqrt()
+        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    (v2.sqrt(), d2)
 }
 
-/// Second half kick. Returns the first particle slot whose state is not finite, if any.
-pub fn kick(p: &mut Particles, dt: f64) -> Option<usize> {
-    let h = 0.5 * dt;
-    let (force, torque, mass, inertia, pos) = (&p.force, &p.torque, &p.mass, &p.inertia, &p.pos);
-    p.vel
-        .par_iter_mut()
-        .zip(p.omega.par_iter_mut())
-        .enumerate()
-        .with_min_len(MIN_LEN)
-        .map(|(i, (v, w))| {
-            *v += force[i] * (h / mass[i]);
-            *w += torque[i] * (h / inertia[i]);
-            let ok = v.iter().chain(w.iter()).chain(pos[i].iter()).all(|c| c.is_finite());
-            if ok { usize::MAX } else { i }
-        })
-        .min()
-        .filter(|&i| i != usize::MAX)
-}

@@ -11,7 +11,6 @@ pub use hash::build_half_list;
 
 use crate::domain::Domain;
 use crate::state::V3;
-use rayon::prelude::*;
 
 /// Half neighbour list in CSR form, plus its reverse index.
 #[derive(Clone, Debug, Default)]
@@ -46,17 +45,16 @@ impl NeighborList {
         NeighborList { skin, ..Default::default() }
     }
 
-    /// True when some particle moved more than skin/2 since the last build (or never built, or the
-    /// particle count changed).
-    pub fn needs_rebuild(&self, pos: &[V3], domain: &Domain) -> bool {
-        if self.x_ref.len() != pos.len() || self.start.is_empty() {
-            return true;
-        }
-        let lim2 = (0.5 * self.skin).powi(2);
-        pos.par_iter()
-            .with_min_len(4096)
-            .zip(self.x_ref.par_iter())
-            .any(|(x, x0)| domain.delta(x, x0).norm_squared() > lim2)
+
+    /// Positions at the last build (empty before the first).
+    pub fn reference(&self) -> &[V3] {
+        &self.x_ref
+    }
+
+    /// True when a particle moved more than skin/2 (`max_disp2` is the largest squared
+    /// displacement since the last build), or the list was never built.
+    pub fn stale(&self, max_disp2: f64, n: usize) -> bool {
+        self.start.len() != n + 1 || self.x_ref.len() != n || max_disp2 > (0.5 * self.skin).powi(2)
     }
 
     /// Rebuilds the list; returns the previous one.
