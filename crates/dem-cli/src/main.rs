@@ -176,6 +176,16 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -
             writer.frames(),
             h5.display()
         );
+        let t = &sim.times;
+        let us = |x: f64| x * 1e6 / ps;
+        println!(
+            "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
+            us(t.drift),
+            us(t.neighbor),
+            sim.neighbor_builds(),
+            us(t.pairs),
+            us(t.particles)
+        );
     }
     ExitCode::SUCCESS
 }

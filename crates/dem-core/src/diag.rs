@@ -4,6 +4,26 @@
 use crate::state::V3;
 use crate::Simulation;
 
+/// Wall-clock time spent in each stage of the step, accumulated over the run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    /// Half kick and drift (with the rebuild test), s.
+    pub drift: f64,
+    /// Neighbour-list rebuilds and history carry-over, s.
+    pub neighbor: f64,
+    /// Pair contact forces, s.
+    pub pairs: f64,
+    /// Walls, per-particle sums and the closing half kick, s.
+    pub particles: f64,
+}
+
+impl StageTimes {
+    /// Total, s.
+    pub fn total(&self) -> f64 {
+        self.drift + self.neighbor + self.pairs + self.particles
+    }
+}
+
 /// Observables of one frame (SI units).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Observables {

@@ -1,6 +1,8 @@
 //! [`Simulation`]: the state, the chosen kernel and scratch buffers; `step()`.
 
-use crate::contact::{build_kernel, ContactRecord, ForceCtx, Kick, StepKernel};
+use crate::diag::StageTimes;
+use std::time::Instant;
+use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::domain::Domain;
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
@@ -52,6 +54,8 @@ pub struct Simulation {
     omega_pred: Vec<V3>,
     v_max: f64,
     forces_ready: bool,
+    /// Time spent per stage.
+    pub times: StageTimes,
 }
 
 impl Simulation {
@@ -81,6 +85,7 @@ impl Simulation {
             omega_pred: vec![V3::zeros(); n],
             v_max: 0.0,
             forces_ready: false,
+            times: StageTimes::default(),
         }
     }
 
@@ -101,20 +106,17 @@ impl Simulation {
 
     fn update_neighbors(&mut self, max_disp2: f64) {
         if self.nl.stale(max_disp2, self.particles.len()) {
+            let t0 = Instant::now();
             let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
             self.kernel.carry_history(&self.nl, &old);
+            self.times.neighbor += t0.elapsed().as_secs_f64();
         }
     }
 
-    /// Evaluates forces at the current state. `stretch` false evaluates without advancing the
-    /// springs and without the closing kick (the initial evaluation); true also applies the
-    /// closing half kick and returns the first non-finite particle.
-    fn compute_forces(&mut self, stretch: bool) -> Option<usize> {
-        let p = &mut self.particles;
-        if !stretch {
-            self.vel_pred.clone_from(&p.vel);
-            self.omega_pred.clone_from(&p.omega);
-        }
+    /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
+    /// `stretch` false evaluates without advancing the springs (the initial evaluation).
+    fn pair_pass(&mut self, stretch: bool) {
+        let p = &self.particles;
         let ctx = ForceCtx {
             pos: &p.pos,
             vel: &self.vel_pred,
@@ -131,42 +133,84 @@ impl Simulation {
             t: self.time,
             v_max: self.v_max,
         };
-        let kick = stretch.then_some(Kick { vel: &mut p.vel, omega: &mut p.omega, inertia: &p.inertia, half_dt: 0.5 * self.dt });
-        self.kernel.forces(&ctx, &mut p.force, &mut p.torque, kick)
+        self.kernel.pairs(&ctx, &mut self.times);
+    }
+
+    /// Pass 2: walls, sums, and the integrator work of `mode`.
+    fn finish_pass(&mut self, mode: Finish) -> FinishOut {
+        let p = &mut self.particles;
+        let c = FinishCtx {
+            radius: &p.radius,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            material: &p.material,
+            nl: &self.nl,
+            walls: &self.walls,
+            domain: &self.domain,
+            table: &self.table,
+            gravity: self.gravity,
+            dt: if mode == Finish::None { 0.0 } else { self.dt },
+            t: self.time,
+            v_max: self.v_max,
+            mode,
+            predict: self.damping_velocity == DampingVelocity::Predicted,
+        };
+        let st = FinishState {
+            pos: &mut p.pos,
+            vel: &mut p.vel,
+            omega: &mut p.omega,
+            force: &mut p.force,
+            torque: &mut p.torque,
+            vp: &mut self.vel_pred,
+            wp: &mut self.omega_pred,
+            x_ref: self.nl.reference(),
+        };
+        self.kernel.finish(&c, st, &mut self.times)
     }
 
     /// Advances one step of dt.
     pub fn step(&mut self) -> Result<(), StepError> {
+        self.steps(1)
+    }
+
+    /// Advances `n` steps. Between the steps of one call the closing half kick of a step and the
+    /// opening half kick and drift of the next run in one pass (the same arithmetic as separate
+    /// passes, so the result does not depend on how a run is cut into calls); on return the
+    /// state is at a full step.
+    pub fn steps(&mut self, n: u64) -> Result<(), StepError> {
+        if n == 0 {
+            return Ok(());
+        }
         if !self.forces_ready {
+            self.vel_pred.clone_from(&self.particles.vel);
+            self.omega_pred.clone_from(&self.particles.omega);
             self.update_neighbors(f64::INFINITY);
-            self.compute_forces(false);
+            self.pair_pass(false);
+            self.finish_pass(Finish::None);
             self.forces_ready = true;
         }
-        let predict = self.damping_velocity == DampingVelocity::Predicted;
-        let (v_max, disp2) = ss::kick_drift(
+        let t0 = Instant::now();
+        let (mut v_max, mut disp2) = ss::kick_drift(
             &mut self.particles,
             self.dt,
             &self.domain,
-            predict,
+            self.damping_velocity == DampingVelocity::Predicted,
             &mut self.vel_pred,
             &mut self.omega_pred,
             self.nl.reference(),
         );
-        self.v_max = v_max;
-        self.time = (self.step_count + 1) as f64 * self.dt;
-        self.update_neighbors(disp2); // rebuilds only past skin/2
-        let bad = self.compute_forces(true); // forces at t + dt, then the closing half kick
-        self.step_count += 1;
-        if let Some(i) = bad {
-            return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });
-        }
-        Ok(())
-    }
-
-    /// Advances `n` steps.
-    pub fn steps(&mut self, n: u64) -> Result<(), StepError> {
-        for _ in 0..n {
-            self.step()?;
+        self.times.drift += t0.elapsed().as_secs_f64();
+        for k in 0..n {
+            self.v_max = v_max;
+            self.time = (self.step_count + 1) as f64 * self.dt;
+            self.update_neighbors(disp2); // rebuilds only past skin/2
+            self.pair_pass(true);
+            let out = self.finish_pass(if k + 1 < n { Finish::KickDrift } else { Finish::Kick });
+            self.step_count += 1;
+            if let Some(i) = out.bad {
+                return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });
+            }
+            (v_max, disp2) = (out.v_max, out.max_disp2);
         }
         Ok(())
     }

@@ -6,7 +6,9 @@ use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList};
 use crate::state::V3;
 use crate::walls::{Placed, Wall};
+use crate::diag::StageTimes;
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// Particles per parallel task.
 const CHUNK: usize = 1024;
@@ -44,16 +46,79 @@ pub struct ForceCtx<'a> {
     pub v_max: f64,
 }
 
-/// The closing half kick v += F/m dt/2, w += T/I dt/2, fused into the force pass.
-pub struct Kick<'a> {
-    /// Velocities to kick.
-    pub vel: &'a mut [V3],
-    /// Angular velocities to kick.
-    pub omega: &'a mut [V3],
+/// What pass 2 does after summing the forces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Finish {
+    /// Nothing (the initial force evaluation).
+    None,
+    /// The closing half kick of the step: v += F/m dt/2, w += T/I dt/2.
+    Kick,
+    /// The closing half kick, then the next step's opening half kick and drift, so consecutive
+    /// steps need no separate drift pass.
+    KickDrift,
+}
+
+/// Read-only inputs of pass 2.
+pub struct FinishCtx<'a> {
+    /// Radii.
+    pub radius: &'a [f64],
+    /// Masses.
+    pub mass: &'a [f64],
     /// Moments of inertia.
     pub inertia: &'a [f64],
-    /// dt / 2, s.
-    pub half_dt: f64,
+    /// Material indices.
+    pub material: &'a [u32],
+    /// Neighbour list of pass 1.
+    pub nl: &'a NeighborList,
+    /// Walls.
+    pub walls: &'a [Wall],
+    /// Box.
+    pub domain: &'a Domain,
+    /// Pair parameters.
+    pub table: &'a PairTable,
+    /// Uniform gravity.
+    pub gravity: V3,
+    /// Step, s (0: the springs are not stretched).
+    pub dt: f64,
+    /// Time of the force evaluation, s.
+    pub t: f64,
+    /// Largest particle speed (reach of wall contacts that begin within the step).
+    pub v_max: f64,
+    /// Integrator work after the sums.
+    pub mode: Finish,
+    /// Predict the dashpot velocities for the next step.
+    pub predict: bool,
+}
+
+/// State pass 2 writes.
+pub struct FinishState<'a> {
+    /// Positions.
+    pub pos: &'a mut [V3],
+    /// Velocities.
+    pub vel: &'a mut [V3],
+    /// Angular velocities.
+    pub omega: &'a mut [V3],
+    /// Forces (written).
+    pub force: &'a mut [V3],
+    /// Torques (written).
+    pub torque: &'a mut [V3],
+    /// Velocities the dashpots see (read; written for the next step after a drift).
+    pub vp: &'a mut [V3],
+    /// Angular velocities the dashpots see.
+    pub wp: &'a mut [V3],
+    /// Positions at the last neighbour build.
+    pub x_ref: &'a [V3],
+}
+
+/// What pass 2 reports.
+#[derive(Clone, Copy, Debug)]
+pub struct FinishOut {
+    /// First particle whose state is not finite.
+    pub bad: Option<usize>,
+    /// Largest dashpot speed after a drift, m/s.
+    pub v_max: f64,
+    /// Largest squared displacement since the last neighbour build after a drift, m^2.
+    pub max_disp2: f64,
 }
 
 /// Splits `s` into consecutive chunks of the given sizes.
@@ -86,10 +151,11 @@ pub struct ContactRecord {
 
 /// The per-scene contact kernel behind one virtual call per step.
 pub trait StepKernel: Send + Sync {
-    /// Computes the total force and torque on every particle (contacts, walls, gravity), then
-    /// applies the closing half kick if one is given. Returns the first particle whose state is
-    /// not finite after the kick.
-    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3], kick: Option<Kick>) -> Option<usize>;
+    /// Pass 1: every pair contact force, into the kernel's pair buffers.
+    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes);
+    /// Pass 2, per particle: wall contacts, gravity and the pair sums in a fixed order into
+    /// `force` and `torque`, then the integrator's kicks and drift as `mode` says.
+    fn finish(&mut self, ctx: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut;
     /// Carries contact history over a neighbour-list rebuild.
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList);
     /// Every current contact with its force and elastic energy (no state is changed).
@@ -125,6 +191,16 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
+}
+
+/// One particle as a wall contact sees it.
+struct Body {
+    x: V3,
+    v: V3,
+    w: V3,
+    r: f64,
+    m: f64,
+    mat: u32,
 }
 
 /// Result of one contact evaluation on p: force, torque on p, torque on n.
@@ -225,29 +301,26 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     #[inline(always)]
-    fn wall(&self, ctx: &ForceCtx, i: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
-        let r = ctx.radius[i];
-        let reach = r + (ctx.v_max + wall.normal_speed) * ctx.dt;
-        let sp = wall.closest(&ctx.pos[i], reach)?;
-        let x = r - sp.dist;
-        let p = ctx.table.get(ctx.material[i], wall.wall.material.unwrap_or(ctx.material[i]));
-        let dv = ctx.vel[i] - wall.velocity_at(&sp.point);
-        self.contact(sp.normal, x, sp.dist, 0.0, dv, ctx.omega[i], wall.spin, r, ctx.mass[i], ctx.dt, h, p, e).map(|o| (o, x))
+    #[allow(clippy::too_many_arguments)]
+    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
+        let reach = b.r + (v_max + wall.normal_speed) * dt;
+        let sp = wall.closest(&b.x, reach)?;
+        let x = b.r - sp.dist;
+        let p = table.get(b.mat, wall.wall.material.unwrap_or(b.mat));
+        let dv = b.v - wall.velocity_at(&sp.point);
+        self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, dt, h, p, e).map(|o| (o, x))
     }
 }
 
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
-    fn forces(&mut self, ctx: &ForceCtx, force: &mut [V3], torque: &mut [V3], kick: Option<Kick>) -> Option<usize> {
+    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) {
+        let t0 = Instant::now();
         let n = ctx.pos.len();
         let nl = ctx.nl;
         let m = nl.nbr.len();
         self.pair_hist.resize(m, Default::default());
         self.pair_out.resize(m, PairOut::default());
         self.touch.resize(m, false);
-        let nw = ctx.walls.len();
-        self.wall_hist.resize(n * nw, Default::default());
-        self.wall_touch.resize(n * nw, false);
-        let placed: Vec<Placed> = ctx.walls.iter().map(|w| w.at(ctx.t)).collect();
 
         // Pass 1, over pairs: each task owns the entries of a block of particles.
         let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
@@ -282,40 +355,48 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
         });
 
-        // Pass 2, over particles: gravity, walls, then the pair sums in a fixed order (partner
-        // entries by increasing i, then own entries by increasing j), then the closing half kick
-        // fused in, so a step has three parallel regions instead of five.
+        times.pairs += t0.elapsed().as_secs_f64();
+    }
+
+    fn finish(&mut self, c: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut {
+        let t1 = Instant::now();
+        let n = st.pos.len();
+        let nw = c.walls.len();
+        let nl = c.nl;
+        let k = self.laws;
+        self.wall_hist.resize(n * nw, Default::default());
+        self.wall_touch.resize(n * nw, false);
+        let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         let (out, touch) = (&self.pair_out, &self.touch);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
-        let f_chunks = split_chunks(force, sizes());
-        let t_chunks = split_chunks(torque, sizes());
-        let wh_chunks = split_chunks(&mut self.wall_hist, sizes().map(|s| s * nw));
-        let wt_chunks = split_chunks(&mut self.wall_touch, sizes().map(|s| s * nw));
-        let (mut v_chunks, mut w_chunks, half, inertia): (Vec<Option<&mut [V3]>>, Vec<Option<&mut [V3]>>, f64, &[f64]) = match kick {
-            Some(Kick { vel, omega, inertia, half_dt }) => (
-                split_chunks(vel, sizes()).into_iter().map(Some).collect(),
-                split_chunks(omega, sizes()).into_iter().map(Some).collect(),
-                half_dt,
-                inertia,
-            ),
-            None => (vec![], vec![], 0.0, &[]),
-        };
-        v_chunks.resize_with(f_chunks.len(), || None);
-        w_chunks.resize_with(f_chunks.len(), || None);
-        let tasks: Vec<_> =
-            f_chunks.into_iter().zip(t_chunks).zip(wh_chunks).zip(wt_chunks).zip(v_chunks.into_iter().zip(w_chunks)).enumerate().collect();
-        tasks
+        let have_ref = st.x_ref.len() == n;
+        let tasks: Vec<_> = split_chunks(st.pos, sizes())
+            .into_iter()
+            .zip(split_chunks(st.vel, sizes()))
+            .zip(split_chunks(st.omega, sizes()))
+            .zip(split_chunks(st.force, sizes()))
+            .zip(split_chunks(st.torque, sizes()))
+            .zip(split_chunks(st.vp, sizes()))
+            .zip(split_chunks(st.wp, sizes()))
+            .zip(split_chunks(&mut self.wall_hist, sizes().map(|s| s * nw)))
+            .zip(split_chunks(&mut self.wall_touch, sizes().map(|s| s * nw)))
+            .enumerate()
+            .collect();
+        let h = 0.5 * c.dt;
+        let (bad, v2, d2) = tasks
             .into_par_iter()
-            .map(|(c, ((((fc, tc), wh), wt), (mut vc, mut wc)))| {
-                let c0 = c * CHUNK;
-                let mut bad = usize::MAX;
-                for (a, (f, tq)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+            .map(|(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
+                let c0 = ci * CHUNK;
+                let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
+                for a in 0..xs.len() {
                     let i = c0 + a;
-                    let mut fi = ctx.gravity * ctx.mass[i];
+                    let m = c.mass[i];
+                    let mut fi = c.gravity * m;
                     let mut ti = V3::zeros();
+                    let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
                     for (w, wall) in placed.iter().enumerate() {
                         let slot = a * nw + w;
-                        match k.wall(ctx, i, wall, &mut wh[slot], false) {
+                        match k.wall(&b, c.table, c.dt, c.v_max, wall, &mut wh[slot], false) {
                             Some((o, _)) => {
                                 fi += o.f;
                                 ti += o.tp;
@@ -342,21 +423,43 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             ti += out[e].ti;
                         }
                     }
-                    *f = fi;
-                    *tq = ti;
-                    if let (Some(v), Some(w)) = (vc.as_deref_mut(), wc.as_deref_mut()) {
-                        v[a] += fi * (half / ctx.mass[i]);
-                        w[a] += ti * (half / inertia[i]);
-                        let ok = v[a].iter().chain(w[a].iter()).chain(ctx.pos[i].iter()).all(|x| x.is_finite());
-                        if !ok && bad == usize::MAX {
-                            bad = i;
+                    fs[a] = fi;
+                    ts[a] = ti;
+                    if c.mode == Finish::None {
+                        continue;
+                    }
+                    // closing half kick of this step
+                    let dv = fi * (h / m);
+                    let dw = ti * (h / c.inertia[i]);
+                    vs[a] += dv;
+                    ws[a] += dw;
+                    if c.mode == Finish::KickDrift {
+                        // opening half kick and drift of the next step, the same operations as a
+                        // separate pass would do (so results do not depend on the fusion)
+                        vs[a] += dv;
+                        ws[a] += dw;
+                        xs[a] += vs[a] * c.dt;
+                        c.domain.wrap(&mut xs[a]);
+                        if c.predict {
+                            vps[a] = vs[a] + dv;
+                            wps[a] = ws[a] + dw;
+                        } else {
+                            vps[a] = vs[a];
+                            wps[a] = ws[a];
                         }
+                        v2 = v2.max(vps[a].norm_squared());
+                        d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
+                    }
+                    let ok = vs[a].iter().chain(ws[a].iter()).chain(xs[a].iter()).all(|x| x.is_finite());
+                    if !ok && bad == usize::MAX {
+                        bad = i;
                     }
                 }
-                bad
+                (bad, v2, d2)
             })
-            .min()
-            .filter(|&i| i != usize::MAX)
+            .reduce(|| (usize::MAX, 0.0, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.max(b.2)));
+        times.particles += t1.elapsed().as_secs_f64();
+        FinishOut { bad: (bad != usize::MAX).then_some(bad), v_max: v2.sqrt(), max_disp2: d2 }
     }
 
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList) {
@@ -388,7 +491,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
             for (w, wall) in ctx.walls.iter().enumerate() {
                 let mut h = self.wall_hist.get(i * ctx.walls.len() + w).copied().unwrap_or_default();
-                if let Some((o, x)) = self.laws.wall(&diag, i, &wall.at(ctx.t), &mut h, true) {
+                let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
+                if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, &wall.at(ctx.t), &mut h, true) {
                     v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
                 }
             }
