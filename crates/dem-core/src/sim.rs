@@ -105,9 +105,11 @@ impl Simulation {
     }
 
     fn update_neighbors(&mut self, max_disp2: f64) {
-        if self.nl.stale(max_disp2, self.particles.len()) {
+        let wall_disp = if self.walls.is_empty() { 0.0 } else { self.nl.wall_drift(&self.walls, self.time) };
+        let reach = self.v_max * self.dt + self.walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max) * self.dt;
+        if self.nl.stale(max_disp2, wall_disp, reach, self.particles.len()) {
             let t0 = Instant::now();
-            let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
+            let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time);
             self.kernel.carry_history(&self.nl, &old);
             self.times.neighbor += t0.elapsed().as_secs_f64();
         }
@@ -219,7 +221,7 @@ impl Simulation {
     pub fn contacts(&self) -> Vec<ContactRecord> {
         if self.nl.start.len() != self.particles.len() + 1 {
             let mut nl = NeighborList::new(self.nl.skin);
-            nl.build(&self.particles.pos, &self.particles.radius, &self.domain);
+            nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time);
             return self.contacts_with(&nl);
         }
         self.contacts_with(&self.nl)

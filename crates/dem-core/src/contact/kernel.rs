@@ -361,15 +361,15 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     fn finish(&mut self, c: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut {
         let t1 = Instant::now();
         let n = st.pos.len();
-        let nw = c.walls.len();
         let nl = c.nl;
         let k = self.laws;
-        self.wall_hist.resize(n * nw, Default::default());
-        self.wall_touch.resize(n * nw, false);
+        self.wall_hist.resize(nl.wall_ids.len(), Default::default());
+        self.wall_touch.resize(nl.wall_ids.len(), false);
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         let (out, touch) = (&self.pair_out, &self.touch);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
         let have_ref = st.x_ref.len() == n;
+        let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
             .into_iter()
             .zip(split_chunks(st.vel, sizes()))
@@ -378,8 +378,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .zip(split_chunks(st.torque, sizes()))
             .zip(split_chunks(st.vp, sizes()))
             .zip(split_chunks(st.wp, sizes()))
-            .zip(split_chunks(&mut self.wall_hist, sizes().map(|s| s * nw)))
-            .zip(split_chunks(&mut self.wall_touch, sizes().map(|s| s * nw)))
+            .zip(split_chunks(&mut self.wall_hist, wall_sizes()))
+            .zip(split_chunks(&mut self.wall_touch, wall_sizes()))
             .enumerate()
             .collect();
         let h = 0.5 * c.dt;
@@ -394,8 +394,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let mut fi = c.gravity * m;
                     let mut ti = V3::zeros();
                     let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                    for (w, wall) in placed.iter().enumerate() {
-                        let slot = a * nw + w;
+                    let base = nl.wall_start[c0] as usize;
+                    for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                        let (wall, slot) = (&placed[nl.wall_ids[g] as usize], g - base);
                         match k.wall(&b, c.table, c.dt, c.v_max, wall, &mut wh[slot], false) {
                             Some((o, _)) => {
                                 fi += o.f;
@@ -463,15 +464,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     }
 
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList) {
+        let wall_map = nl.wall_carry_map(old);
+        let prev_touch = std::mem::take(&mut self.wall_touch);
+        self.wall_touch = wall_map.iter().map(|&a| a != u32::MAX && prev_touch[a as usize]).collect();
         if std::mem::size_of::<Hist<T, R, W>>() == 0 {
+            self.wall_hist.resize(nl.wall_ids.len(), Default::default());
             return;
         }
-        let map = nl.carry_map(old);
-        let prev = std::mem::take(&mut self.pair_hist);
-        self.pair_hist = map
-            .iter()
-            .map(|&a| if a == u32::MAX { Default::default() } else { prev[a as usize] })
-            .collect();
+        let carry = |map: &[u32], prev: &[Hist<T, R, W>]| -> Vec<Hist<T, R, W>> {
+            map.iter().map(|&a| if a == u32::MAX { Default::default() } else { prev[a as usize] }).collect()
+        };
+        self.pair_hist = carry(&nl.carry_map(old), &self.pair_hist);
+        self.wall_hist = carry(&wall_map, &self.wall_hist);
         self.pair_out.clear();
         self.touch.clear();
     }
@@ -489,8 +493,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
                 }
             }
-            for (w, wall) in ctx.walls.iter().enumerate() {
-                let mut h = self.wall_hist.get(i * ctx.walls.len() + w).copied().unwrap_or_default();
+            for g in ctx.nl.wall_start[i] as usize..ctx.nl.wall_start[i + 1] as usize {
+                let w = ctx.nl.wall_ids[g] as usize;
+                let wall = &ctx.walls[w];
+                let mut h = self.wall_hist.get(g).copied().unwrap_or_default();
                 let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
                 if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, &wall.at(ctx.t), &mut h, true) {
                     v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });

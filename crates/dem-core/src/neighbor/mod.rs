@@ -11,6 +11,7 @@ pub use hash::build_half_list;
 
 use crate::domain::Domain;
 use crate::state::V3;
+use crate::walls::Wall;
 
 /// Half neighbour list in CSR form, plus its reverse index.
 #[derive(Clone, Debug, Default)]
@@ -25,6 +26,13 @@ pub struct NeighborList {
     pub rev_start: Vec<u32>,
     /// Entry indices, grouped by partner, in increasing order.
     pub rev_entry: Vec<u32>,
+    /// Wall candidates of particle i: `wall_ids[wall_start[i]..wall_start[i + 1]]`, the walls
+    /// whose surface was within s_i + skin at the last build (increasing wall index).
+    pub wall_start: Vec<u32>,
+    /// Wall index of each candidate slot.
+    pub wall_ids: Vec<u32>,
+    /// Wall origins at the last build.
+    wall_ref: Vec<V3>,
     /// Positions at the last build.
     x_ref: Vec<V3>,
     /// Number of builds so far.
@@ -37,6 +45,10 @@ pub struct OldList {
     pub start: Vec<u32>,
     /// Old partners.
     pub nbr: Vec<u32>,
+    /// Old wall-candidate starts.
+    pub wall_start: Vec<u32>,
+    /// Old wall candidates.
+    pub wall_ids: Vec<u32>,
 }
 
 impl NeighborList {
@@ -51,16 +63,38 @@ impl NeighborList {
         &self.x_ref
     }
 
-    /// True when a particle moved more than skin/2 (`max_disp2` is the largest squared
-    /// displacement since the last build), or the list was never built.
-    pub fn stale(&self, max_disp2: f64, n: usize) -> bool {
-        self.start.len() != n + 1 || self.x_ref.len() != n || max_disp2 > (0.5 * self.skin).powi(2)
+    /// True when the list may miss a contact: a particle's displacement since the last build
+    /// (`max_disp2` is the largest squared one) plus the walls' (`wall_disp`) plus the reach of a
+    /// contact beginning within the step (`reach`) exceeds skin/2; or the list was never built.
+    pub fn stale(&self, max_disp2: f64, wall_disp: f64, reach: f64, n: usize) -> bool {
+        self.start.len() != n + 1 || self.x_ref.len() != n || max_disp2.sqrt() + wall_disp + reach > 0.5 * self.skin
     }
 
-    /// Rebuilds the list; returns the previous one.
-    pub fn build(&mut self, pos: &[V3], radius: &[f64], domain: &Domain) -> OldList {
+    /// Largest displacement of a wall origin since the last build at time t, m.
+    pub fn wall_drift(&self, walls: &[Wall], t: f64) -> f64 {
+        if self.wall_ref.len() != walls.len() {
+            return f64::INFINITY;
+        }
+        walls.iter().zip(&self.wall_ref).map(|(w, o)| (w.origin_at(t) - o).norm()).fold(0.0, f64::max)
+    }
+
+    /// Rebuilds the list (walls placed at time t); returns the previous one.
+    pub fn build(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, walls: &[Wall], t: f64) -> OldList {
         let (start, nbr) = build_half_list(pos, radius, domain, self.skin);
         let n = pos.len();
+        let placed: Vec<_> = walls.iter().map(|w| w.at(t)).collect();
+        let mut wall_start = Vec::with_capacity(n + 1);
+        let mut wall_ids = Vec::new();
+        wall_start.push(0u32);
+        for i in 0..n {
+            for (w, p) in placed.iter().enumerate() {
+                if p.closest(&pos[i], radius[i] + self.skin).is_some() {
+                    wall_ids.push(w as u32);
+                }
+            }
+            wall_start.push(wall_ids.len() as u32);
+        }
+        self.wall_ref = placed.iter().map(|p| p.origin).collect();
         let mut rev_start = vec![0u32; n + 1];
         for &j in &nbr {
             rev_start[j as usize + 1] += 1;
@@ -79,7 +113,12 @@ impl NeighborList {
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
-        OldList { start: std::mem::replace(&mut self.start, start), nbr: std::mem::replace(&mut self.nbr, nbr) }
+        OldList {
+            start: std::mem::replace(&mut self.start, start),
+            nbr: std::mem::replace(&mut self.nbr, nbr),
+            wall_start: std::mem::replace(&mut self.wall_start, wall_start),
+            wall_ids: std::mem::replace(&mut self.wall_ids, wall_ids),
+        }
     }
 
     /// Number of pair entries.
@@ -92,26 +131,35 @@ impl NeighborList {
         self.nbr.is_empty()
     }
 
-    /// For each new entry, the old entry of the same pair (or `u32::MAX`), by merging the sorted
-    /// per-particle lists.
+    /// For each new pair entry, the old entry of the same pair (or `u32::MAX`).
     pub fn carry_map(&self, old: &OldList) -> Vec<u32> {
-        let n = self.start.len().saturating_sub(1);
-        let mut map = vec![u32::MAX; self.nbr.len()];
-        if old.start.len() != self.start.len() {
-            return map;
-        }
-        for i in 0..n {
-            let (mut a, ae) = (old.start[i] as usize, old.start[i + 1] as usize);
-            for k in self.start[i] as usize..self.start[i + 1] as usize {
-                let j = self.nbr[k];
-                while a < ae && old.nbr[a] < j {
-                    a += 1;
-                }
-                if a < ae && old.nbr[a] == j {
-                    map[k] = a as u32;
-                }
+        merge_map(&self.start, &self.nbr, &old.start, &old.nbr)
+    }
+
+    /// For each new wall-candidate slot, the old slot of the same particle and wall (or `u32::MAX`).
+    pub fn wall_carry_map(&self, old: &OldList) -> Vec<u32> {
+        merge_map(&self.wall_start, &self.wall_ids, &old.wall_start, &old.wall_ids)
+    }
+}
+
+/// Maps each entry of a CSR list (sorted within rows) to the same entry of an older list, by
+/// merging row by row; `u32::MAX` where the older list lacks it.
+fn merge_map(start: &[u32], ids: &[u32], old_start: &[u32], old_ids: &[u32]) -> Vec<u32> {
+    let mut map = vec![u32::MAX; ids.len()];
+    if old_start.len() != start.len() {
+        return map;
+    }
+    for i in 0..start.len().saturating_sub(1) {
+        let (mut a, ae) = (old_start[i] as usize, old_start[i + 1] as usize);
+        for k in start[i] as usize..start[i + 1] as usize {
+            let j = ids[k];
+            while a < ae && old_ids[a] < j {
+                a += 1;
+            }
+            if a < ae && old_ids[a] == j {
+                map[k] = a as u32;
             }
         }
-        map
     }
+    map
 }
