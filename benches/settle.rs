@@ -1,1 +1,44 @@
-fn main() {}
+//! Criterion benches of the peers' settle scene (../shared/peers/scenes.md): microseconds per
+//! particle-step at N = 10^4 (free fall and first impacts, segment A; dense settling, segment C)
+//! and N = 10^5 (segment A). Each iteration advances 100 steps of the same simulation; the
+//! throughput is particle-steps per second. Whole-run figures, side by side with LAMMPS and
+//! LIGGGHTS: see docs/performance.md.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use dem_core::{Scene, Simulation};
+use std::time::Duration;
+
+const STEPS: u64 = 100;
+
+fn settle_scene(n: usize) -> Scene {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/settle.toml");
+    let text = std::fs::read_to_string(path).expect("scenes/settle.toml");
+    let text = match n {
+        10_000 => text,
+        // 100 x 100 x 10 lattice in a 120 mm x 120 mm box (the peers' 10^5 case)
+        100_000 => text
+            .replace("max = [0.048, 0.030, 0.012]", "max = [0.120, 0.120, 0.012]")
+            .replace("origin = [0.048, 0.0, 0.0]", "origin = [0.120, 0.0, 0.0]")
+            .replace("origin = [0.0, 0.030, 0.0]", "origin = [0.0, 0.120, 0.0]"),
+        _ => unreachable!(),
+    };
+    let s = Scene::parse(&text, path, &[]).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.particles.len(), n);
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("settle");
+    g.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    for (n, segment, skip) in [(10_000usize, "A", 0u64), (10_000, "C", 35_000), (100_000, "A", 0)] {
+        let scene = settle_scene(n);
+        let mut sim = Simulation::new(&scene);
+        sim.steps(skip + 1).unwrap();
+        g.throughput(Throughput::Elements(n as u64 * STEPS));
+        g.bench_function(BenchmarkId::new(format!("segment-{segment}"), n), |b| b.iter(|| sim.steps(STEPS).unwrap()));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

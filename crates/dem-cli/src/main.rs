@@ -123,7 +123,6 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -
         }
     };
     let total = (scene.duration / scene.dt).round() as u64;
-    let every = ((scene.output.interval / scene.dt).round() as u64).max(1);
     let bar = if quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {
@@ -140,10 +139,13 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -
         eprintln!("error: {e}");
         return ExitCode::from(1);
     }
+    // Frame k is written at step round(k interval / dt), and the last state always.
+    let frame_step = |k: u64| ((k as f64 * scene.output.interval / scene.dt).round() as u64).max(k);
+    let mut next = 1u64;
     while sim.step_count < total {
-        let chunk = (every - sim.step_count % every).min(total - sim.step_count);
+        let target = frame_step(next).min(total);
         let t0 = Instant::now();
-        let res = sim.steps(chunk);
+        let res = sim.steps(target - sim.step_count);
         stepping += t0.elapsed();
         if let Err(e) = res {
             bar.abandon();
@@ -151,12 +153,13 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -
             eprintln!("{} frames were written to {} before the failure", writer.frames(), h5.display());
             return ExitCode::from(1);
         }
-        if sim.step_count % every == 0 || sim.step_count == total {
-            if let Err(e) = write(&mut writer, &sim) {
-                bar.abandon();
-                eprintln!("error: {e}");
-                return ExitCode::from(1);
-            }
+        while frame_step(next) <= sim.step_count {
+            next += 1;
+        }
+        if let Err(e) = write(&mut writer, &sim) {
+            bar.abandon();
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
         }
         bar.set_position(sim.step_count);
         bar.set_message(format!("{:.4e}", sim.time));
