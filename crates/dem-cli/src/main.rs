@@ -35,6 +35,9 @@ enum Command {
         /// No progress bar and no summary.
         #[arg(long)]
         quiet: bool,
+        /// Print a TIMING line (step, cumulative stepping seconds) at every frame, for benchmarks.
+        #[arg(long)]
+        timing: bool,
     },
     /// Validate a scene and print what the engine derives from it.
     Check {
@@ -59,7 +62,7 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { scene, out, set, threads, quiet } => run(&scene, out, &set, threads, quiet),
+        Command::Run { scene, out, set, threads, quiet, timing } => run(&scene, out, &set, threads, quiet, timing),
     }
 }
 
@@ -83,7 +86,7 @@ fn print_check(s: &Scene) {
     println!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
 }
 
-fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool) -> ExitCode {
+fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool, timing: bool) -> ExitCode {
     if threads == Some(0) {
         eprintln!("error: --threads must be at least 1");
         return ExitCode::from(2);
@@ -96,10 +99,10 @@ fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>
         }
     };
     // The whole run lives on the pool, so parallel loops start without waking another thread.
-    pool.install(|| run_on_pool(path, out, set, quiet))
+    pool.install(|| run_on_pool(path, out, set, quiet, timing))
 }
 
-fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -> ExitCode {
+fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, timing: bool) -> ExitCode {
     let scene = match Scene::load(path, set) {
         Ok(s) => s,
         Err(e) => {
@@ -155,6 +158,9 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool) -
         }
         while frame_step(next) <= sim.step_count {
             next += 1;
+        }
+        if timing {
+            eprintln!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
         }
         if let Err(e) = write(&mut writer, &sim) {
             bar.abandon();

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Side-by-side timing of the settle scene (../shared/peers/scenes.md, N = 10^4, 60,000 steps of
+# 1 us) with LAMMPS and LIGGGHTS and this engine, in one sitting, from the same initial positions.
+# Prints us per particle-step per segment (A = steps 0-20k, B = 20k-30k, C = 30k-60k) and the
+# whole run. Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
+#   usage: benches/peers.sh [peers|engine|all]     (default all)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+peers="$root/../shared/peers"
+what="${1:-all}"
+work="${PEERS_WORK:-/tmp/dem-peers}"
+mkdir -p "$work"
+source "$root/scripts/env.sh"
+cargo build --quiet --release -p dem-cli --manifest-path "$root/Cargo.toml"
+if [ ! -f "$work/settle-peers.toml" ]; then
+  python "$peers/gen_settle_toml.py" 40 25 10 "$work/settle-peers.toml"
+  # frames every 10 ms so the TIMING lines give the segment boundaries
+  sed -i 's/^interval = 0.06$/interval = 0.01/' "$work/settle-peers.toml"
+fi
+if [ "$what" = all ] || [ "$what" = peers ]; then
+  rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
+  (cd "$work/peers" && ./run_all.sh settle10k) | grep -E "^(RESULT|TOTAL|SANITY|WALL|WARNING)"
+fi
+if [ "$what" = all ] || [ "$what" = engine ]; then
+  for t in 1 2; do
+    "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$t" --timing 2>&1 >/dev/null |
+      awk -v t="$t" -v n=10000 '
+        /^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
+        END {
+          A = s[20000] / (n * 20000) * 1e6; B = (s[30000] - s[20000]) / (n * 10000) * 1e6
+          C = (s[60000] - s[30000]) / (n * 30000) * 1e6; W = s[60000] / (n * 60000) * 1e6
+          printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step\n", t, n, A, B, C, W
+        }'
+  done
+fi
