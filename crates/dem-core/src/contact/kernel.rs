@@ -168,8 +168,9 @@ pub trait StepKernel: Send + Sync {
 
 #[derive(Clone, Copy, Default)]
 struct PairOut {
+    /// Force on i (minus it acts on j).
     f: V3,
-    ti: V3,
+    /// Torque on j.
     tj: V3,
 }
 
@@ -191,6 +192,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
+    acc_f: Vec<V3>,
+    acc_t: Vec<V3>,
 }
 
 /// One particle as a wall contact sees it.
@@ -322,21 +325,30 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.pair_out.resize(m, PairOut::default());
         self.touch.resize(m, false);
 
-        // Pass 1, over pairs: each task owns the entries of a block of particles.
-        let mut tasks = Vec::with_capacity(n.div_ceil(CHUNK));
-        let (mut hr, mut or, mut tr) = (&mut self.pair_hist[..], &mut self.pair_out[..], &mut self.touch[..]);
-        for c0 in (0..n).step_by(CHUNK) {
-            let c1 = (c0 + CHUNK).min(n);
-            let len = (nl.start[c1] - nl.start[c0]) as usize;
-            let (h, h2) = std::mem::take(&mut hr).split_at_mut(len);
-            let (o, o2) = std::mem::take(&mut or).split_at_mut(len);
-            let (t, t2) = std::mem::take(&mut tr).split_at_mut(len);
-            (hr, or, tr) = (h2, o2, t2);
-            tasks.push((c0, c1, h, o, t));
-        }
+        self.acc_f.resize(n, V3::zeros());
+        self.acc_t.resize(n, V3::zeros());
+
+        // Pass 1, over pairs: each task owns the entries of a fixed block of CHUNK particles. A
+        // pair inside the block adds its force to both particles' block accumulators at once; a
+        // pair reaching past the block leaves a record for pass 2. The blocks do not depend on
+        // the thread count, so neither does the order of any sum.
+        let entry_sizes = (0..n).step_by(CHUNK).map(|c0| (nl.start[(c0 + CHUNK).min(n)] - nl.start[c0]) as usize);
+        let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
+        let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes.clone())
+            .into_iter()
+            .zip(split_chunks(&mut self.pair_out, entry_sizes.clone()))
+            .zip(split_chunks(&mut self.touch, entry_sizes))
+            .zip(split_chunks(&mut self.acc_f, sizes()))
+            .zip(split_chunks(&mut self.acc_t, sizes()))
+            .enumerate()
+            .collect();
         let k = self.laws;
-        tasks.into_par_iter().for_each(|(c0, c1, h, o, t)| {
+        tasks.into_par_iter().for_each(|(c, ((((h, o), t), af), at))| {
+            let c0 = c * CHUNK;
+            let c1 = (c0 + CHUNK).min(n);
             let base = nl.start[c0] as usize;
+            af.fill(V3::zeros());
+            at.fill(V3::zeros());
             for i in c0..c1 {
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
@@ -346,8 +358,17 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             h[kk] = Default::default();
                             t[kk] = false;
                         }
+                        Some(out) if j < c1 => {
+                            af[i - c0] += out.f;
+                            at[i - c0] += out.tp;
+                            af[j - c0] -= out.f;
+                            at[j - c0] += out.tn;
+                            t[kk] = false;
+                        }
                         Some(out) => {
-                            o[kk] = PairOut { f: out.f, ti: out.tp, tj: out.tn };
+                            af[i - c0] += out.f;
+                            at[i - c0] += out.tp;
+                            o[kk] = PairOut { f: out.f, tj: out.tn };
                             t[kk] = true;
                         }
                     }
@@ -367,6 +388,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.wall_touch.resize(nl.wall_ids.len(), false);
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         let (out, touch) = (&self.pair_out, &self.touch);
+        let (acc_f, acc_t) = (&self.acc_f, &self.acc_t);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
         let have_ref = st.x_ref.len() == n;
         let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
@@ -411,19 +433,21 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             None => {}
                         }
                     }
+                    // pairs with partners in earlier blocks (their entries come first, in order)
+                    let block_start = nl.start[i - i % CHUNK] as usize;
                     for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
                         let e = nl.rev_entry[r] as usize;
+                        if e >= block_start {
+                            break;
+                        }
                         if touch[e] {
                             fi -= out[e].f;
                             ti += out[e].tj;
                         }
                     }
-                    for e in nl.start[i] as usize..nl.start[i + 1] as usize {
-                        if touch[e] {
-                            fi += out[e].f;
-                            ti += out[e].ti;
-                        }
-                    }
+                    // pairs within the block, and this particle's own pairs
+                    fi += acc_f[i];
+                    ti += acc_t[i];
                     fs[a] = fi;
                     ts[a] = ti;
                     if c.mode == Finish::None {
@@ -533,6 +557,8 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             touch: vec![],
             wall_hist: vec![],
             wall_touch: vec![],
+            acc_f: vec![],
+            acc_t: vec![],
         })
     }
     macro_rules! pick {
