@@ -73,8 +73,22 @@ fn oblique_impact_sliding_regime_spin_and_tangential_speed() {
 }
 
 fn oblique(e: f64) {
-    let mu = 0.1;
-    let (vt, vn) = (1.0, 0.2);
+    oblique_at(e, 0.1, 1.0, 0.2);
+}
+
+/// Chung & Ooi (2011) test 6, the gross-sliding branch: incidence angles from 2x to 10x the
+/// sliding threshold tan(theta) = 7/2 mu (1 + e), at mu = 0.3, e = 0.9, 1% tolerance.
+#[test]
+fn oblique_impact_sweep_over_incidence_angles() {
+    let (mu, e) = (0.3, 0.9);
+    let threshold = 3.5 * mu * (1.0 + e);
+    for factor in [2.0, 3.0, 5.0, 10.0] {
+        let tan = factor * threshold;
+        oblique_at(e, mu, 0.5 * tan / (1.0 + tan * tan).sqrt(), 0.5 / (1.0 + tan * tan).sqrt());
+    }
+}
+
+fn oblique_at(e: f64, mu: f64, vt: f64, vn: f64) {
     let mat = material("m", &format!("stiffness = 1.0e4\nrestitution = {e}\nfriction = {mu}"));
     let mut s = sim(&floor_scene(&mat, "truncate", V3::new(0.0, 0.0, 1.01 * R), V3::new(vt, 0.0, -vn), V3::zeros(), 0.0));
     while !(s.particles.pos[0][2] > 1.01 * R && s.particles.vel[0][2] > 0.0) {
@@ -85,7 +99,7 @@ fn oblique(e: f64) {
     let want_w = 2.5 * mu * (1.0 + e) * vn / R;
     let rel_v = (p.vel[0][0] - want_vt).abs() / (vt - want_vt);
     let rel_w = (p.omega[0][1] - want_w).abs() / want_w;
-    print!("e = {e}: ");
+    print!("e = {e}, mu = {mu}, tan(theta) = {:.3}: ", vt / vn);
     println!("tangential speed change: analytic {:.6e}, simulated {:.6e} (rel err {rel_v:.2e})", vt - want_vt, vt - p.vel[0][0]);
     println!("spin w_y: analytic {want_w:.6e}, simulated {:.6e} (rel err {rel_w:.2e})", p.omega[0][1]);
     assert!(p.omega[0][1] > 0.0, "the spin must turn the sphere the way the floor's friction pushes it");
