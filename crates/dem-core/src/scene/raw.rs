@@ -125,6 +125,13 @@ pub struct RawWall {
     pub oscillation_amplitude: Option<f64>,
     pub oscillation_frequency: Option<f64>,
     pub angular_speed: Option<f64>,
+    pub radius: Option<f64>,
+    pub hole_radius: Option<f64>,
+    pub length: Option<f64>,
+    pub taper: Option<f64>,
+    pub open_angle: Option<f64>,
+    pub vertex1: Option<[f64; 3]>,
+    pub vertex2: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize, Debug)]

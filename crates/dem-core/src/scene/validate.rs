@@ -372,21 +372,14 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let mut walls = Vec::new();
     for (w, raw_wall) in raw.wall.iter().enumerate() {
         let key = |f: &str| format!("wall[{w}].{f}");
-        let geometry = match raw_wall.kind.as_str() {
-            "plane" => Geometry::Plane,
-            other => {
-                c.bad(key("type"), format!("\"{other}\" is not a wall type this build knows; valid: \"plane\" (the other primitives come with issue 3)"));
-                continue;
-            }
-        };
+        let Some(geometry) = wall_geometry(c, raw_wall, w) else { continue };
         let origin = c.finite3(&raw_wall.origin.unwrap_or([0.0; 3]), &key("origin"));
-        let Some(o) = raw_wall.orient else {
-            c.bad(key("type"), "a plane needs `orient`, its unit normal (e.g. [0, 0, 1])");
-            continue;
-        };
-        let orient = c.finite3(&o, &key("orient"));
+        let orient = c.finite3(&raw_wall.orient.unwrap_or([0.0, 0.0, 1.0]), &key("orient"));
         if !c.check(orient.norm() > 0.0, key("orient"), "must be a non-zero vector (it is normalised)") {
             continue;
+        }
+        if raw_wall.angular_speed.is_some_and(|s| s != 0.0) && !geometry.axisymmetric() {
+            c.bad(key("angular-speed"), format!("a `{}` wall is not symmetric about its axis and cannot spin; use translation or oscillation", raw_wall.kind));
         }
         let material = match &raw_wall.material {
             Some(m) => find_material(c, m, key("material")),
@@ -529,6 +522,104 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         uses_rolling: uses.1,
         uses_twisting: uses.2,
     })
+}
+
+/// Wall types and the geometric keys each takes (beyond the common ones).
+const WALL_TYPES: [(&str, &[&str]); 7] = [
+    ("plane", &[]),
+    ("triangle", &["vertex1", "vertex2"]),
+    ("rectangle", &["vertex1", "vertex2"]),
+    ("disk", &["radius", "hole-radius"]),
+    ("cylinder-infinite", &["radius"]),
+    ("cylinder-finite", &["radius", "length", "taper"]),
+    ("shell", &["radius", "open-angle"]),
+];
+
+/// The geometry of wall `w`, checking that it has the keys its type needs and no others.
+fn wall_geometry(c: &mut Ctx, r: &RawWall, w: usize) -> Option<Geometry> {
+    let key = |f: &str| format!("wall[{w}].{f}");
+    let Some((_, keys)) = WALL_TYPES.iter().find(|(t, _)| *t == r.kind) else {
+        let names: Vec<String> = WALL_TYPES.iter().map(|(t, _)| format!("\"{t}\"")).collect();
+        let near = WALL_TYPES.iter().map(|(t, _)| (strsim::levenshtein(t, &r.kind), *t)).min().filter(|(d, _)| *d <= 3);
+        let hint = near.map(|(_, t)| format!("; did you mean \"{t}\"?")).unwrap_or_default();
+        c.bad(key("type"), format!("\"{}\" is not a wall type; valid: {}{hint}", r.kind, names.join(", ")));
+        return None;
+    };
+    let present = [
+        ("radius", r.radius.is_some()),
+        ("hole-radius", r.hole_radius.is_some()),
+        ("length", r.length.is_some()),
+        ("taper", r.taper.is_some()),
+        ("open-angle", r.open_angle.is_some()),
+        ("vertex1", r.vertex1.is_some()),
+        ("vertex2", r.vertex2.is_some()),
+    ];
+    let mut ok = true;
+    for (k, there) in present {
+        if there && !keys.contains(&k) {
+            let valid = if keys.is_empty() { "none".to_string() } else { keys.join(", ") };
+            c.bad(key(k), format!("`{k}` does not apply to a \"{}\" wall (its geometric keys: {valid})", r.kind));
+            ok = false;
+        }
+    }
+    let mut length = |c: &mut Ctx, v: Option<f64>, k: &str, required: bool| -> f64 {
+        match v {
+            Some(x) if x.is_finite() && x >= 0.0 => x,
+            Some(_) => {
+                c.bad(key(k), "must be a length >= 0 in m (0 gives the degenerate form)");
+                ok = false;
+                0.0
+            }
+            None if required => {
+                c.bad(key("type"), format!("a \"{}\" wall needs `{k}`", r.kind));
+                ok = false;
+                0.0
+            }
+            None => 0.0,
+        }
+    };
+    let g = match r.kind.as_str() {
+        "plane" => Geometry::Plane,
+        "triangle" | "rectangle" => {
+            let (Some(a), Some(b)) = (r.vertex1, r.vertex2) else {
+                c.bad(key("type"), format!("a \"{}\" wall needs `vertex1` and `vertex2` (vectors from the origin)", r.kind));
+                return None;
+            };
+            let (v1, v2) = (c.finite3(&a, &key("vertex1")), c.finite3(&b, &key("vertex2")));
+            if r.kind == "triangle" { Geometry::Triangle { v1, v2 } } else { Geometry::Rectangle { v1, v2 } }
+        }
+        "disk" => {
+            let radius = length(c, r.radius, "radius", true);
+            let hole = length(c, r.hole_radius, "hole-radius", false);
+            if hole > radius {
+                c.bad(key("hole-radius"), format!("the hole ({hole}) is larger than the disk ({radius})"));
+                ok = false;
+            }
+            Geometry::Disk { radius, hole }
+        }
+        "cylinder-infinite" => Geometry::CylinderInfinite { radius: length(c, r.radius, "radius", true) },
+        "cylinder-finite" => {
+            let radius = length(c, r.radius, "radius", true);
+            let length_ = length(c, r.length, "length", true);
+            let taper = r.taper.unwrap_or(0.0);
+            if !(0.0..=1.0).contains(&taper) {
+                c.bad(key("taper"), "must be in [0, 1] (0: cylinder, 1: cone to a point at -length/2)");
+                ok = false;
+            }
+            Geometry::CylinderFinite { radius, length: length_, taper }
+        }
+        "shell" => {
+            let radius = length(c, r.radius, "radius", true);
+            let open = r.open_angle.unwrap_or(0.0);
+            if !(0.0..=360.0).contains(&open) {
+                c.bad(key("open-angle"), "must be in [0, 360] degrees (0: whole sphere, 180: hemisphere)");
+                ok = false;
+            }
+            Geometry::Shell { radius, open: open.to_radians() }
+        }
+        _ => return None,
+    };
+    ok.then_some(g)
 }
 
 /// `radius = 0.5e-3` or `radius = { min = ..., max = ..., distribution = "uniform" }`.

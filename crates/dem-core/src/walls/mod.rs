@@ -5,14 +5,69 @@
 //! point of its surface to a sphere centre at a time t, with the unit normal towards the centre.
 //! The wall's velocity at that point enters the contact law.
 
+mod closest;
+
+pub use closest::perpendicular;
 use crate::state::V3;
 
-/// Wall shapes. (The other primitives of `docs/physics.md` extend this enum.)
+/// Wall shapes (`docs/physics.md`), each in the frame of the wall's origin and unit `orient`.
+/// All are two-sided surfaces: a particle is pushed away from whichever side its centre is on.
 #[derive(Clone, Debug)]
 pub enum Geometry {
-    /// Infinite plane through the origin, normal `orient`. Two-sided: a particle is pushed away
-    /// from whichever side its centre is on.
+    /// Infinite plane through the origin, normal `orient`.
     Plane,
+    /// Triangle (origin, origin + v1, origin + v2); a zero or parallel vector makes a line or a point.
+    Triangle {
+        /// Vector to the second vertex, m.
+        v1: V3,
+        /// Vector to the third vertex, m.
+        v2: V3,
+    },
+    /// Parallelogram origin + s v1 + t v2 (s, t in [0, 1]): a rectangle when v1 . v2 = 0.
+    Rectangle {
+        /// First edge vector, m.
+        v1: V3,
+        /// Second edge vector, m.
+        v2: V3,
+    },
+    /// Disk centred at the origin, normal `orient`, with a central hole; radius 0 is a point.
+    Disk {
+        /// Outer radius, m.
+        radius: f64,
+        /// Hole radius, m.
+        hole: f64,
+    },
+    /// Infinite cylinder about the axis through the origin along `orient`; radius 0 is a line.
+    CylinderInfinite {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// Finite cylinder without caps, centred at the origin along `orient`, radius `radius` at
+    /// +length/2 and radius (1 - taper) at -length/2 (a funnel or hopper for taper > 0).
+    /// Zero length is a ring, zero radius a line, both a point.
+    CylinderFinite {
+        /// Radius at the +orient end, m.
+        radius: f64,
+        /// Length along the axis, m.
+        length: f64,
+        /// Fractional narrowing towards the -orient end, in [0, 1].
+        taper: f64,
+    },
+    /// Spherical shell centred at the origin without the cap of full angle `open` around +orient
+    /// (0: whole sphere; pi: a bowl open towards +orient); radius 0 is a point.
+    Shell {
+        /// Radius, m.
+        radius: f64,
+        /// Opening angle, rad.
+        open: f64,
+    },
+}
+
+impl Geometry {
+    /// True for shapes symmetric about `orient` (they may spin about it).
+    pub fn axisymmetric(&self) -> bool {
+        !matches!(self, Geometry::Triangle { .. } | Geometry::Rectangle { .. })
+    }
 }
 
 /// Rigid motion of a wall: the origin moves as o(t) = o0 + v t + A sin(2 pi f t) orient,
@@ -81,16 +136,32 @@ impl Placed<'_> {
     #[inline(always)]
     pub fn closest(&self, x: &V3, reach: f64) -> Option<SurfacePoint> {
         let w = self.wall;
-        match w.geometry {
+        let (o, a) = (&self.origin, &w.orient);
+        let point = match w.geometry {
             Geometry::Plane => {
-                let d = (x - self.origin).dot(&w.orient);
+                let d = (x - o).dot(a);
                 if d.abs() >= reach {
                     return None;
                 }
-                let normal = if d >= 0.0 { w.orient } else { -w.orient };
-                Some(SurfacePoint { point: x - w.orient * d, normal, dist: d.abs() })
+                let normal = if d >= 0.0 { *a } else { -a };
+                return Some(SurfacePoint { point: x - a * d, normal, dist: d.abs() });
             }
+            Geometry::Triangle { v1, v2 } => closest::triangle(x, o, &v1, &v2),
+            Geometry::Rectangle { v1, v2 } => closest::rectangle(x, o, &v1, &v2),
+            Geometry::Disk { radius, hole } => closest::disk(x, o, a, radius, hole),
+            Geometry::CylinderInfinite { radius } => closest::cylinder_infinite(x, o, a, radius),
+            Geometry::CylinderFinite { radius, length, taper } => closest::cylinder_finite(x, o, a, radius, length, taper),
+            Geometry::Shell { radius, open } => closest::shell(x, o, a, radius, open),
+        };
+        let d = x - point;
+        let dist2 = d.norm_squared();
+        if dist2 >= reach * reach {
+            return None;
         }
+        let dist = dist2.sqrt();
+        // a centre exactly on the surface: push along the wall's axis (any fixed choice works)
+        let normal = if dist > 0.0 { d / dist } else { *a };
+        Some(SurfacePoint { point, normal, dist })
     }
 
     /// Velocity of the wall's material point at `c`, m/s.
