@@ -136,3 +136,11 @@ fn zero_orientation_vector() {
     let text = GOOD.replace("orient = [0.0, 0.0, 1.0]", "orient = [0.0, 0.0, 0.0]");
     rejects("orient", &text, &["`wall[0].orient`", "non-zero vector"]);
 }
+
+#[test]
+fn unknown_wall_type_and_misplaced_wall_key() {
+    let text = GOOD.replace("type = \"plane\"", "type = \"cylindre\"");
+    rejects("wall-type", &text, &["`wall[0].type`", "\"cylindre\" is not a wall type", "did you mean \"cylinder-infinite\" or \"cylinder-finite\"?"]);
+    let text = GOOD.replace("type = \"plane\"", "type = \"disk\"\nradius = 0.1\nlength = 0.2");
+    rejects("wall-key", &text, &["`wall[0].length`", "does not apply to a \"disk\" wall", "radius, hole-radius"]);
+}

@@ -540,8 +540,14 @@ fn wall_geometry(c: &mut Ctx, r: &RawWall, w: usize) -> Option<Geometry> {
     let key = |f: &str| format!("wall[{w}].{f}");
     let Some((_, keys)) = WALL_TYPES.iter().find(|(t, _)| *t == r.kind) else {
         let names: Vec<String> = WALL_TYPES.iter().map(|(t, _)| format!("\"{t}\"")).collect();
-        let near = WALL_TYPES.iter().map(|(t, _)| (strsim::levenshtein(t, &r.kind), *t)).min().filter(|(d, _)| *d <= 3);
-        let hint = near.map(|(_, t)| format!("; did you mean \"{t}\"?")).unwrap_or_default();
+        // close in spelling, or sharing the first four letters (e.g. "cylindre")
+        let prefix: String = r.kind.chars().take(4).collect();
+        let near: Vec<String> = WALL_TYPES
+            .iter()
+            .filter(|(t, _)| strsim::levenshtein(t, &r.kind) <= 3 || (prefix.len() == 4 && t.starts_with(&prefix)))
+            .map(|(t, _)| format!("\"{t}\""))
+            .collect();
+        let hint = if near.is_empty() { String::new() } else { format!("; did you mean {}?", near.join(" or ")) };
         c.bad(key("type"), format!("\"{}\" is not a wall type; valid: {}{hint}", r.kind, names.join(", ")));
         return None;
     };
