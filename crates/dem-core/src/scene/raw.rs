@@ -132,6 +132,8 @@ pub struct RawWall {
     pub open_angle: Option<f64>,
     pub vertex1: Option<[f64; 3]>,
     pub vertex2: Option<[f64; 3]>,
+    pub file: Option<String>,
+    pub scale: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]

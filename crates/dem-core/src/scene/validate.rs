@@ -20,6 +20,8 @@ pub const DEFAULT_DT_FRACTION: f64 = 0.01;
 struct Ctx<'a> {
     spans: Spans<'a>,
     errors: Vec<SceneError>,
+    /// Directory of the scene file (mesh paths are relative to it).
+    dir: std::path::PathBuf,
 }
 
 impl Ctx<'_> {
@@ -69,7 +71,8 @@ fn from_toml_error(e: toml::de::Error, text: &str) -> SceneError {
 pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
     let fail = |errors: Vec<SceneError>| SceneErrors { file: file.to_string(), source: text.to_string(), errors };
     let raw: RawScene = toml::from_str(text).map_err(|e| fail(vec![from_toml_error(e, text)]))?;
-    let mut c = Ctx { spans: Spans::new(text), errors: vec![] };
+    let dir = std::path::Path::new(file).parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    let mut c = Ctx { spans: Spans::new(text), errors: vec![], dir };
     let scene = build(&raw, &mut c, text, file);
     if c.errors.is_empty() {
         if let Some(s) = scene {
@@ -525,7 +528,8 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
 }
 
 /// Wall types and the geometric keys each takes (beyond the common ones).
-const WALL_TYPES: [(&str, &[&str]); 7] = [
+const WALL_TYPES: [(&str, &[&str]); 8] = [
+    ("mesh", &["file", "scale"]),
     ("plane", &[]),
     ("triangle", &["vertex1", "vertex2"]),
     ("rectangle", &["vertex1", "vertex2"]),
@@ -559,6 +563,8 @@ fn wall_geometry(c: &mut Ctx, r: &RawWall, w: usize) -> Option<Geometry> {
         ("open-angle", r.open_angle.is_some()),
         ("vertex1", r.vertex1.is_some()),
         ("vertex2", r.vertex2.is_some()),
+        ("file", r.file.is_some()),
+        ("scale", r.scale.is_some()),
     ];
     let mut ok = true;
     for (k, there) in present {
@@ -622,6 +628,25 @@ fn wall_geometry(c: &mut Ctx, r: &RawWall, w: usize) -> Option<Geometry> {
                 ok = false;
             }
             Geometry::Shell { radius, open: open.to_radians() }
+        }
+        "mesh" => {
+            let Some(f) = &r.file else {
+                c.bad(key("type"), "a \"mesh\" wall needs `file` (an .stl or .obj path, relative to the scene file)");
+                return None;
+            };
+            let scale = r.scale.unwrap_or(1.0);
+            if !(scale.is_finite() && scale > 0.0) {
+                c.bad(key("scale"), "must be a positive factor");
+                return None;
+            }
+            let path = std::path::Path::new(&c.dir).join(f);
+            match crate::walls::mesh::load(&path, scale) {
+                Ok(m) => Geometry::Mesh(std::sync::Arc::new(m)),
+                Err(e) => {
+                    c.bad(key("file"), e);
+                    return None;
+                }
+            }
         }
         _ => return None,
     };

@@ -6,6 +6,7 @@
 //! The wall's velocity at that point enters the contact law.
 
 mod closest;
+pub mod mesh;
 
 pub use closest::perpendicular;
 use crate::state::V3;
@@ -53,6 +54,8 @@ pub enum Geometry {
         /// Fractional narrowing towards the -orient end, in [0, 1].
         taper: f64,
     },
+    /// Triangle mesh (from STL or OBJ), its vertices relative to the origin.
+    Mesh(std::sync::Arc<parry3d_f64::shape::TriMesh>),
     /// Spherical shell centred at the origin without the cap of full angle `open` around +orient
     /// (0: whole sphere; pi: a bowl open towards +orient); radius 0 is a point.
     Shell {
@@ -66,7 +69,7 @@ pub enum Geometry {
 impl Geometry {
     /// True for shapes symmetric about `orient` (they may spin about it).
     pub fn axisymmetric(&self) -> bool {
-        !matches!(self, Geometry::Triangle { .. } | Geometry::Rectangle { .. })
+        !matches!(self, Geometry::Triangle { .. } | Geometry::Rectangle { .. } | Geometry::Mesh(_))
     }
 }
 
@@ -152,6 +155,11 @@ impl Placed<'_> {
             Geometry::CylinderInfinite { radius } => closest::cylinder_infinite(x, o, a, radius),
             Geometry::CylinderFinite { radius, length, taper } => closest::cylinder_finite(x, o, a, radius, length, taper),
             Geometry::Shell { radius, open } => closest::shell(x, o, a, radius, open),
+            Geometry::Mesh(ref m) => {
+                use parry3d_f64::query::PointQuery;
+                let local = parry3d_f64::math::Point::from(x - o);
+                m.project_local_point_with_max_dist(&local, false, reach)?.point.coords + o
+            }
         };
         let d = x - point;
         let dist2 = d.norm_squared();
