@@ -71,6 +71,7 @@ fn closest_points_match_the_triangles() {
                 material: None,
                 color: [0.5; 3],
                 transparency: 0.0,
+                restitution: None,
             }
         })
         .collect();

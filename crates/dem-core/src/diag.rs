@@ -58,8 +58,8 @@ impl Simulation {
     /// Computes the observables of the current state.
     pub fn observe(&self) -> Observables {
         let p = &self.particles;
-        let mut o = Observables { step: self.step_count, time: self.time, particles: p.len() as u64, ..Default::default() };
-        for i in 0..p.len() {
+        let mut o = Observables { step: self.step_count, time: self.time, particles: p.active() as u64, ..Default::default() };
+        for i in (0..p.len()).filter(|&i| !p.removed[i]) {
             o.kinetic += 0.5 * p.mass[i] * p.vel[i].norm_squared();
             o.rotational += 0.5 * p.inertia[i] * p.omega[i].norm_squared();
             o.potential -= p.mass[i] * self.gravity.dot(&p.pos[i]);

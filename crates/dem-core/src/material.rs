@@ -94,11 +94,13 @@ pub struct PairOverride {
     pub twisting_friction: Option<f64>,
 }
 
-/// Square table of [`PairParams`] indexed by two material indices.
+/// Square table of [`PairParams`] indexed by two material indices, plus one row per wall.
 #[derive(Clone, Debug)]
 pub struct PairTable {
     n: usize,
     params: Vec<PairParams>,
+    /// Particle-wall parameters, `[wall * n + material]`.
+    walls: Vec<PairParams>,
 }
 
 /// Damping ratio zeta = -ln e / sqrt(pi^2 + ln^2 e) that gives restitution e for a linear spring-dashpot
@@ -164,7 +166,34 @@ impl PairTable {
                 params[a * n + b] = p;
             }
         }
-        PairTable { n, params }
+        PairTable { n, params, walls: vec![] }
+    }
+
+    /// Adds the particle-wall parameters: the wall's material (or the particle's own), with the
+    /// wall's restitution where it sets one (its damping recomputed for that restitution).
+    pub fn with_walls(mut self, materials: &[Material], walls: &[crate::walls::Wall]) -> Self {
+        let n = self.n;
+        self.walls = Vec::with_capacity(walls.len() * n);
+        for w in walls {
+            for a in 0..n {
+                let mut p = *self.get(a as u32, w.material.unwrap_or(a as u32));
+                if let Some(e) = w.restitution.filter(|&e| e > 0.0) {
+                    p.restitution = e;
+                    p.damp_n = match materials[a].normal {
+                        NormalLaw::Hooke => 2.0 * hooke_damping_ratio(e) * p.k_n.sqrt(),
+                        NormalLaw::Hertz => hertz_damping_alpha(e) * p.k_n.sqrt(),
+                    };
+                }
+                self.walls.push(p);
+            }
+        }
+        self
+    }
+
+    /// Parameters of particle material `a` against wall `w`.
+    #[inline]
+    pub fn wall(&self, w: usize, a: u32) -> &PairParams {
+        &self.walls[w * self.n + a as usize]
     }
 
     /// Parameters of the pair (a, b).

@@ -9,7 +9,7 @@ use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
 use crate::scene::{DampingVelocity, Scene};
 use crate::state::{Particles, V3};
-use crate::walls::Wall;
+use crate::walls::{rotate, Wall, WallMode};
 
 /// A runtime failure, naming the particle, step and time.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -24,6 +24,14 @@ pub enum StepError {
         /// Time, s.
         time: f64,
     },
+}
+
+/// A particle stuck to a wall: its position in the wall's frame.
+#[derive(Clone, Copy, Debug)]
+struct Stuck {
+    wall: usize,
+    /// Offset from the wall origin, rotated back to the wall's angle zero.
+    local: V3,
 }
 
 /// A running soft-sphere simulation.
@@ -56,6 +64,12 @@ pub struct Simulation {
     forces_ready: bool,
     /// Time spent per stage.
     pub times: StageTimes,
+    /// True when some wall sticks or removes particles.
+    special_walls: bool,
+    /// Particles the integrator leaves alone (stuck or removed).
+    frozen: Vec<bool>,
+    stuck: Vec<Option<Stuck>>,
+    stuck_list: Vec<usize>,
 }
 
 impl Simulation {
@@ -73,7 +87,7 @@ impl Simulation {
             walls: scene.walls.clone(),
             domain: scene.domain.clone(),
             materials: scene.materials.clone(),
-            table: PairTable::new(&scene.materials, &scene.overrides),
+            table: PairTable::new(&scene.materials, &scene.overrides).with_walls(&scene.materials, &scene.walls),
             gravity: scene.gravity,
             dt: scene.dt,
             time: 0.0,
@@ -86,6 +100,10 @@ impl Simulation {
             v_max: 0.0,
             forces_ready: false,
             times: StageTimes::default(),
+            special_walls: scene.walls.iter().any(|w| w.mode() != WallMode::Contact),
+            frozen: scene.particles.removed.clone(),
+            stuck: vec![None; n],
+            stuck_list: vec![],
         }
     }
 
@@ -109,7 +127,8 @@ impl Simulation {
         let reach = self.v_max * self.dt + self.walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max) * self.dt;
         if self.nl.stale(max_disp2, wall_disp, reach, self.particles.len()) {
             let t0 = Instant::now();
-            let old = self.nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time);
+            let p = &self.particles;
+            let old = self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
             self.kernel.carry_history(&self.nl, &old);
             self.times.neighbor += t0.elapsed().as_secs_f64();
         }
@@ -156,6 +175,7 @@ impl Simulation {
             v_max: self.v_max,
             mode,
             predict: self.damping_velocity == DampingVelocity::Predicted,
+            frozen: self.special_walls.then_some(&self.frozen[..]),
         };
         let st = FinishState {
             pos: &mut p.pos,
@@ -207,21 +227,79 @@ impl Simulation {
             self.time = (self.step_count + 1) as f64 * self.dt;
             self.update_neighbors(disp2); // rebuilds only past skin/2
             self.pair_pass(true);
-            let out = self.finish_pass(if k + 1 < n { Finish::KickDrift } else { Finish::Kick });
+            let mode = if k + 1 < n { Finish::KickDrift } else { Finish::Kick };
+            let out = self.finish_pass(mode);
             self.step_count += 1;
             if let Some(i) = out.bad {
                 return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });
             }
             (v_max, disp2) = (out.v_max, out.max_disp2);
+            if self.special_walls {
+                // positions are at t + dt after a fused drift
+                let t_pos = if mode == Finish::KickDrift { self.time + self.dt } else { self.time };
+                disp2 = disp2.max(self.wall_events(t_pos));
+            }
         }
         Ok(())
+    }
+
+    /// Sticks or removes the particles touching sticking or destroying walls at time `t` (their
+    /// positions are at t), and moves every stuck particle with its wall. Returns the largest
+    /// squared displacement of a stuck particle since the last neighbour build (infinite after a
+    /// removal, so the list is rebuilt without the removed particle).
+    fn wall_events(&mut self, t: f64) -> f64 {
+        let p = &mut self.particles;
+        let nl = &self.nl;
+        let mut disp2 = 0.0f64;
+        if nl.wall_start.len() == p.len() + 1 {
+            for i in 0..p.len() {
+                if self.frozen[i] {
+                    continue;
+                }
+                for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                    let w = nl.wall_ids[g] as usize;
+                    let wall = &self.walls[w];
+                    let mode = wall.mode();
+                    if mode == WallMode::Contact || wall.closest(&p.pos[i], t, p.radius[i]).is_none() {
+                        continue;
+                    }
+                    self.frozen[i] = true;
+                    if mode == WallMode::Destroy {
+                        p.removed[i] = true;
+                        p.vel[i] = V3::zeros();
+                        p.omega[i] = V3::zeros();
+                        disp2 = f64::INFINITY;
+                    } else {
+                        let local = rotate(&(p.pos[i] - wall.origin_at(t)), &wall.orient, -wall.angle_at(t));
+                        self.stuck[i] = Some(Stuck { wall: w, local });
+                        self.stuck_list.push(i);
+                    }
+                    break;
+                }
+            }
+        }
+        let x_ref = nl.reference();
+        for &i in &self.stuck_list {
+            let Some(st) = self.stuck[i] else { continue };
+            let wall = &self.walls[st.wall];
+            let x = wall.origin_at(t) + rotate(&st.local, &wall.orient, wall.angle_at(t));
+            if x_ref.len() == p.len() {
+                disp2 = disp2.max(self.domain.delta(&x, &x_ref[i]).norm_squared());
+            }
+            p.pos[i] = x;
+            p.vel[i] = wall.velocity_at(&x, t);
+            p.omega[i] = wall.spin();
+            self.vel_pred[i] = p.vel[i];
+            self.omega_pred[i] = p.omega[i];
+        }
+        disp2
     }
 
     /// Every current contact, with overlap, force on p and elastic energy.
     pub fn contacts(&self) -> Vec<ContactRecord> {
         if self.nl.start.len() != self.particles.len() + 1 {
             let mut nl = NeighborList::new(self.nl.skin);
-            nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time);
+            nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time, &self.particles.removed);
             return self.contacts_with(&nl);
         }
         self.contacts_with(&self.nl)

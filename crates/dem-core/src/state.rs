@@ -28,6 +28,8 @@ pub struct Particles {
     pub force: Vec<V3>,
     /// Total torque on each particle from the last force evaluation, N m.
     pub torque: Vec<V3>,
+    /// Removed by a destroying wall (kept in place for the output, out of the simulation).
+    pub removed: Vec<bool>,
 }
 
 impl Particles {
@@ -55,6 +57,12 @@ impl Particles {
         self.material.push(material);
         self.force.push(V3::zeros());
         self.torque.push(V3::zeros());
+        self.removed.push(false);
+    }
+
+    /// Number of particles not removed.
+    pub fn active(&self) -> usize {
+        self.removed.iter().filter(|&&r| !r).count()
     }
 
     /// Largest radius (0 when empty).

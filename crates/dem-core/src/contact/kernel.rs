@@ -88,6 +88,8 @@ pub struct FinishCtx<'a> {
     pub mode: Finish,
     /// Predict the dashpot velocities for the next step.
     pub predict: bool,
+    /// Particles the integrator leaves alone (stuck to a wall or removed), if any.
+    pub frozen: Option<&'a [bool]>,
 }
 
 /// State pass 2 writes.
@@ -305,11 +307,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
+    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
         let reach = b.r + (v_max + wall.normal_speed) * dt;
         let sp = wall.closest(&b.x, reach)?;
         let x = b.r - sp.dist;
-        let p = table.get(b.mat, wall.wall.material.unwrap_or(b.mat));
+        let p = table.wall(w, b.mat);
         let dv = b.v - wall.velocity_at(&sp.point);
         self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, dt, h, p, e).map(|o| (o, x))
     }
@@ -418,8 +420,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
                     let base = nl.wall_start[c0] as usize;
                     for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
-                        let (wall, slot) = (&placed[nl.wall_ids[g] as usize], g - base);
-                        match k.wall(&b, c.table, c.dt, c.v_max, wall, &mut wh[slot], false) {
+                        let (w, slot) = (nl.wall_ids[g] as usize, g - base);
+                        match k.wall(&b, c.table, c.dt, c.v_max, w, &placed[w], &mut wh[slot], false) {
                             Some((o, _)) => {
                                 fi += o.f;
                                 ti += o.tp;
@@ -450,7 +452,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     ti += acc_t[i];
                     fs[a] = fi;
                     ts[a] = ti;
-                    if c.mode == Finish::None {
+                    if c.mode == Finish::None || c.frozen.is_some_and(|f| f[i]) {
                         continue;
                     }
                     // closing half kick of this step
@@ -522,7 +524,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let wall = &ctx.walls[w];
                 let mut h = self.wall_hist.get(g).copied().unwrap_or_default();
                 let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
-                if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, &wall.at(ctx.t), &mut h, true) {
+                if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, w, &wall.at(ctx.t), &mut h, true) {
                     v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
                 }
             }

@@ -12,7 +12,9 @@ const CHUNK: usize = 2048;
 /// Cells are at least 2 s_max + skin wide, so every such pair lies in the same or adjacent cells;
 /// this holds for any radius mix. Cost is O(N) for bounded density. Open axes use the particles'
 /// bounding box; a cell cap (8 N) keeps memory bounded when particles fly far apart.
-pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64) -> (Vec<u32>, Vec<u32>) {
+/// Particles flagged in `skip` (removed ones) take part in no pair.
+pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, skip: Option<&[bool]>) -> (Vec<u32>, Vec<u32>) {
+    let skipped = |i: usize| skip.is_some_and(|s| s[i]);
     let n = pos.len();
     if n == 0 {
         return (vec![0], vec![]);
@@ -84,6 +86,10 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64) -
             let mut list = Vec::with_capacity((i1 - i0) * 8);
             for i in i0..i1 {
                 let before = list.len();
+                if skipped(i) {
+                    counts.push(0);
+                    continue;
+                }
                 let c = cell_of(&pos[i]);
                 for &dz in offsets(2) {
                     let Some(z) = shift(c[2], dz, dims[2], domain.periodic[2]) else { continue };
@@ -93,7 +99,7 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64) -
                             let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else { continue };
                             let f = flat([x, y, z]);
                             for &j in &sorted[cstart[f] as usize..cstart[f + 1] as usize] {
-                                if j as usize <= i {
+                                if j as usize <= i || skipped(j as usize) {
                                     continue;
                                 }
                                 let cut = radius[i] + radius[j as usize] + skin;
@@ -171,7 +177,7 @@ mod tests {
         let pos: Vec<V3> = (0..n).map(|_| V3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 0.2).collect();
         let radius: Vec<f64> = (0..n).map(|i| if i % 50 == 0 { 0.02 } else { 0.002 }).collect();
         let open = Domain::open();
-        let (s, nb) = build_half_list(&pos, &radius, &open, 0.001);
+        let (s, nb) = build_half_list(&pos, &radius, &open, 0.001, None);
         assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &open, 0.001));
     }
 
@@ -182,12 +188,12 @@ mod tests {
         let d = Domain::new(V3::zeros(), V3::new(0.1, 0.07, 0.05), [true, true, false]);
         let pos: Vec<V3> = (0..n).map(|_| V3::new(rng.range(0.0, 0.1), rng.range(0.0, 0.07), rng.range(0.0, 0.05))).collect();
         let radius: Vec<f64> = (0..n).map(|_| rng.range(0.001, 0.004)).collect();
-        let (s, nb) = build_half_list(&pos, &radius, &d, 0.002);
+        let (s, nb) = build_half_list(&pos, &radius, &d, 0.002, None);
         assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &d, 0.002));
         // a thin periodic axis (fewer than three cells) too
         let thin = Domain::new(V3::zeros(), V3::new(0.1, 0.012, 0.05), [true, true, false]);
         let pos2: Vec<V3> = pos.iter().map(|x| V3::new(x[0], x[1] * 0.012 / 0.07, x[2])).collect();
-        let (s, nb) = build_half_list(&pos2, &radius, &thin, 0.002);
+        let (s, nb) = build_half_list(&pos2, &radius, &thin, 0.002, None);
         assert_eq!(pairs(&s, &nb), brute(&pos2, &radius, &thin, 0.002));
     }
 }

@@ -79,14 +79,19 @@ impl NeighborList {
     }
 
     /// Rebuilds the list (walls placed at time t); returns the previous one.
-    pub fn build(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, walls: &[Wall], t: f64) -> OldList {
-        let (start, nbr) = build_half_list(pos, radius, domain, self.skin);
+    pub fn build(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, walls: &[Wall], t: f64, removed: &[bool]) -> OldList {
+        let skip = removed.iter().any(|&r| r).then_some(removed);
+        let (start, nbr) = build_half_list(pos, radius, domain, self.skin, skip);
         let n = pos.len();
         let placed: Vec<_> = walls.iter().map(|w| w.at(t)).collect();
         let mut wall_start = Vec::with_capacity(n + 1);
         let mut wall_ids = Vec::new();
         wall_start.push(0u32);
         for i in 0..n {
+            if removed[i] {
+                wall_start.push(wall_ids.len() as u32);
+                continue;
+            }
             for (w, p) in placed.iter().enumerate() {
                 if p.closest(&pos[i], radius[i] + self.skin).is_some() {
                     wall_ids.push(w as u32);

@@ -37,6 +37,7 @@ pub struct H5mdWriter {
     position: Series,
     velocity: Series,
     angular_velocity: Series,
+    removed: Series,
     observables: Vec<(&'static str, Series)>,
 }
 
@@ -107,6 +108,12 @@ impl H5mdWriter {
         let position = vector_series("position", "m")?;
         let velocity = vector_series("velocity", "m s-1")?;
         let angular_velocity = vector_series("angular_velocity", "rad s-1")?;
+        let removed = {
+            let g = all.create_group("removed").map_err(err)?;
+            let (step, time) = time_series(&g, path)?;
+            let value = g.new_dataset::<i8>().chunk((1, chunk_n)).shape((0.., n)).create("value").map_err(err)?;
+            Series { step, time, value }
+        };
 
         let obs = file.create_group("observables").map_err(err)?;
         let mut observables = Vec::new();
@@ -129,7 +136,7 @@ impl H5mdWriter {
             .write_scalar(&vstr(&sim.kernel_name()))
             .map_err(err)?;
         file.flush().map_err(err)?;
-        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, observables })
+        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables })
     }
 
     /// Appends one frame (state and observables) and flushes the file.
@@ -144,6 +151,10 @@ impl H5mdWriter {
             series.value.write_slice(&arr, s![k..k + 1, .., ..]).map_err(err)?;
             append(series, k, sim.step_count, sim.time).map_err(err)?;
         }
+        let flags = ndarray::Array2::from_shape_fn((1, n), |(_, i)| p.removed[i] as i8);
+        self.removed.value.resize((k + 1, n)).map_err(err)?;
+        self.removed.value.write_slice(&flags, s![k..k + 1, ..]).map_err(err)?;
+        append(&self.removed, k, sim.step_count, sim.time).map_err(err)?;
         let values = [
             o.kinetic,
             o.rotational,

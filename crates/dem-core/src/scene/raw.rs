@@ -134,6 +134,7 @@ pub struct RawWall {
     pub vertex2: Option<[f64; 3]>,
     pub file: Option<String>,
     pub scale: Option<f64>,
+    pub restitution: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -401,7 +401,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         c.check(motion.amplitude.is_finite() && motion.amplitude >= 0.0, key("oscillation-amplitude"), "must be >= 0 (m)");
         c.check(motion.frequency.is_finite() && motion.frequency >= 0.0, key("oscillation-frequency"), "must be >= 0 (Hz)");
         c.check(motion.angular_speed.is_finite(), key("angular-speed"), "must be finite (rad/s)");
+        if let Some(e) = raw_wall.restitution {
+            c.check(e.is_finite() && e <= 1.0, key("restitution"), "must be <= 1: (0, 1] a contact, 0 sticks particles to the wall, < 0 removes them");
+        }
         walls.push(Wall {
+            restitution: raw_wall.restitution,
             name: raw_wall.name.clone().unwrap_or_else(|| format!("wall[{w}]")),
             geometry,
             origin,
@@ -429,7 +433,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
 
     // initial overlaps
     if !particles.is_empty() {
-        let (start, nbr) = build_half_list(&particles.pos, &particles.radius, &domain, 0.0);
+        let (start, nbr) = build_half_list(&particles.pos, &particles.radius, &domain, 0.0, None);
         let mut bad = Vec::new();
         for i in 0..particles.len() {
             for &j in &nbr[start[i] as usize..start[i + 1] as usize] {

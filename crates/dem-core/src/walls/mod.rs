@@ -106,6 +106,20 @@ pub struct Wall {
     pub color: [f64; 3],
     /// Drawing transparency, 0 (opaque) ..1.
     pub transparency: f64,
+    /// Restitution of contacts with this wall, overriding the materials' (`None`: theirs).
+    /// 0 sticks a particle to the wall; a negative value removes it.
+    pub restitution: Option<f64>,
+}
+
+/// What a wall does to a particle that touches it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WallMode {
+    /// An ordinary contact.
+    Contact,
+    /// The particle sticks and moves with the wall from then on (restitution 0).
+    Stick,
+    /// The particle is removed from the simulation (restitution < 0).
+    Destroy,
 }
 
 /// The closest point of a wall's surface to a sphere centre.
@@ -184,6 +198,20 @@ impl Placed<'_> {
 }
 
 impl Wall {
+    /// What the wall does to a particle that touches it.
+    pub fn mode(&self) -> WallMode {
+        match self.restitution {
+            Some(e) if e < 0.0 => WallMode::Destroy,
+            Some(e) if e == 0.0 => WallMode::Stick,
+            _ => WallMode::Contact,
+        }
+    }
+
+    /// Rotation angle about `orient` at time t, rad.
+    pub fn angle_at(&self, t: f64) -> f64 {
+        self.motion.angular_speed * t
+    }
+
     /// The wall at time t.
     pub fn at(&self, t: f64) -> Placed<'_> {
         let m = &self.motion;
@@ -245,6 +273,7 @@ mod tests {
             material: None,
             color: [0.5; 3],
             transparency: 0.0,
+            restitution: None,
         };
         let above = w.closest(&V3::new(3.0, -2.0, 1.25), 0.0, 0.5).unwrap();
         assert_eq!(above.point, V3::new(3.0, -2.0, 1.0));
@@ -254,4 +283,13 @@ mod tests {
         assert_eq!(below.normal, V3::new(0.0, 0.0, -1.0));
         assert!(w.closest(&V3::new(0.0, 0.0, 2.0), 0.0, 0.5).is_none());
     }
+}
+
+/// Rotates `v` by `angle` about the unit axis `a` (Rodrigues).
+pub fn rotate(v: &V3, a: &V3, angle: f64) -> V3 {
+    if angle == 0.0 {
+        return *v;
+    }
+    let (s, c) = angle.sin_cos();
+    v * c + a.cross(v) * s + a * (a.dot(v) * (1.0 - c))
 }
