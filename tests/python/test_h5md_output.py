@@ -40,6 +40,8 @@ lattice = { min = [0.0, 0.0, 0.0], max = [0.006, 0.006, 0.006], spacing = 1.2e-3
 [[wall]]
 type = "plane"
 orient = [0.0, 0.0, 1.0]
+color = [0.2, 0.4, 0.6]
+transparency = 0.25
 """
 
 
@@ -84,6 +86,12 @@ def test_layout_and_units(tmp_path):
         pe = f["observables/potential_energy/value"][:]
         ke = f["observables/kinetic_energy/value"][:]
         assert pe[-1] < pe[0] and ke[0] == 0.0 and ke[2] > 0.0
+        wall = f["parameters/walls/0"].attrs
+        assert wall["type"] == "plane"
+        assert np.allclose(wall["color"], [0.2, 0.4, 0.6]) and np.allclose(wall["transparency"], 0.25)
+        assert np.allclose(wall["orient"], [0, 0, 1])
+        assert f["particles/all/removed/value"].shape == (frames, n)
+        assert not f["particles/all/removed/value"][:].any()
         scene = f["parameters"].attrs["scene"]
         scene = scene.decode() if isinstance(scene, bytes) else scene
         assert "[[material]]" in scene

@@ -128,6 +128,33 @@ impl H5mdWriter {
         let params = file.create_group("parameters").map_err(err)?;
         params.new_attr::<VarLenUnicode>().shape(()).create("scene").map_err(err)?.write_scalar(&vstr(scene_text)).map_err(err)?;
         params.new_attr::<f64>().shape(()).create("dt").map_err(err)?.write_scalar(&sim.dt).map_err(err)?;
+        // walls: one group each with type, frame, motion, drawing attributes and shape parameters
+        let walls = params.create_group("walls").map_err(err)?;
+        for (k, w) in sim.walls.iter().enumerate() {
+            let g = walls.create_group(&format!("{k}")).map_err(err)?;
+            let text = |name: &str, value: &str| -> Result<(), OutputError> {
+                g.new_attr::<VarLenUnicode>().shape(()).create(name).map_err(err)?.write_scalar(&vstr(value)).map_err(err)
+            };
+            let nums = |name: &str, value: &[f64]| -> Result<(), OutputError> {
+                g.new_attr_builder().with_data(value).create(name).map_err(err).map(|_| ())
+            };
+            text("name", &w.name)?;
+            text("type", w.geometry.type_name())?;
+            nums("origin", w.origin.as_slice())?;
+            nums("orient", w.orient.as_slice())?;
+            nums("velocity", w.motion.velocity.as_slice())?;
+            nums("oscillation-amplitude", &[w.motion.amplitude])?;
+            nums("oscillation-frequency", &[w.motion.frequency])?;
+            nums("angular-speed", &[w.motion.angular_speed])?;
+            nums("color", &w.color)?;
+            nums("transparency", &[w.transparency])?;
+            if let Some(e) = w.restitution {
+                nums("restitution", &[e])?;
+            }
+            for (key, value) in w.geometry.parameters() {
+                nums(key, &value)?;
+            }
+        }
         params
             .new_attr::<VarLenUnicode>()
             .shape(())

@@ -67,6 +67,37 @@ pub enum Geometry {
 }
 
 impl Geometry {
+    /// The scene-file name of the type.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            Geometry::Plane => "plane",
+            Geometry::Triangle { .. } => "triangle",
+            Geometry::Rectangle { .. } => "rectangle",
+            Geometry::Disk { .. } => "disk",
+            Geometry::CylinderInfinite { .. } => "cylinder-infinite",
+            Geometry::CylinderFinite { .. } => "cylinder-finite",
+            Geometry::Mesh(_) => "mesh",
+            Geometry::Shell { .. } => "shell",
+        }
+    }
+
+    /// The shape's parameters by scene key (lengths in m, angles in degrees); a mesh gives its
+    /// triangle count.
+    pub fn parameters(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let v = |x: &V3| vec![x[0], x[1], x[2]];
+        match self {
+            Geometry::Plane => vec![],
+            Geometry::Triangle { v1, v2 } | Geometry::Rectangle { v1, v2 } => vec![("vertex1", v(v1)), ("vertex2", v(v2))],
+            Geometry::Disk { radius, hole } => vec![("radius", vec![*radius]), ("hole-radius", vec![*hole])],
+            Geometry::CylinderInfinite { radius } => vec![("radius", vec![*radius])],
+            Geometry::CylinderFinite { radius, length, taper } => {
+                vec![("radius", vec![*radius]), ("length", vec![*length]), ("taper", vec![*taper])]
+            }
+            Geometry::Mesh(m) => vec![("triangles", vec![m.num_triangles() as f64])],
+            Geometry::Shell { radius, open } => vec![("radius", vec![*radius]), ("open-angle", vec![open.to_degrees()])],
+        }
+    }
+
     /// True for shapes symmetric about `orient` (they may spin about it).
     pub fn axisymmetric(&self) -> bool {
         !matches!(self, Geometry::Triangle { .. } | Geometry::Rectangle { .. } | Geometry::Mesh(_))
