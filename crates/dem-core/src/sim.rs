@@ -70,6 +70,8 @@ pub struct Simulation {
     frozen: Vec<bool>,
     stuck: Vec<Option<Stuck>>,
     stuck_list: Vec<usize>,
+    /// Worker pool for callers outside any rayon pool (tests, Python), built on first use.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl Simulation {
@@ -104,6 +106,7 @@ impl Simulation {
             frozen: scene.particles.removed.clone(),
             stuck: vec![None; n],
             stuck_list: vec![],
+            pool: None,
         }
     }
 
@@ -203,6 +206,20 @@ impl Simulation {
         if n == 0 {
             return Ok(());
         }
+        // Run on a worker of a pool: a parallel loop started from outside every pool would wake
+        // a worker at each of the step's parallel regions.
+        if rayon::current_thread_index().is_none() {
+            if self.pool.is_none() {
+                self.pool = rayon::ThreadPoolBuilder::new().build().ok().map(std::sync::Arc::new);
+            }
+            if let Some(pool) = self.pool.clone() {
+                return pool.install(|| self.steps_on_pool(n));
+            }
+        }
+        self.steps_on_pool(n)
+    }
+
+    fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
         if !self.forces_ready {
             self.vel_pred.clone_from(&self.particles.vel);
             self.omega_pred.clone_from(&self.particles.omega);
