@@ -3,8 +3,9 @@
 //! Analytic results:
 //! - Hooke with C_N = 2 zeta sqrt(k mu): restitution exactly eps_N; elastic contact lasts
 //!   t_c = pi sqrt(mu/k), peak overlap v sqrt(mu/k), peak force k x_max.
-//! - Hertz (Johnson 1985): x_max = (15 mu v^2 / (16 E* sqrt(R*)))^(2/5), F_max = 4/3 E* sqrt(R*) x_max^(3/2),
-//!   t_c = 2.9432 x_max / v; restitution from the calibrated Tsuji-type damping.
+//! - Hertz (Johnson 1985): x_max = (15 mu v^2 / (16 E* sqrt(R*)))^(2/5),
+//!   F_max = 4/3 E* sqrt(R*) x_max^(3/2), t_c = 2.9432 x_max / v; restitution from the
+//!   calibrated Tsuji-type damping.
 //! Tolerances (from the foundation issue): restitution within 0.5% (Hooke) and 1% (Hertz) at the
 //! automatic dt; elastic t_c, x_max, F_max within 1%.
 

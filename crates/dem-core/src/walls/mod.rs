@@ -233,7 +233,7 @@ impl Wall {
     pub fn mode(&self) -> WallMode {
         match self.restitution {
             Some(e) if e < 0.0 => WallMode::Destroy,
-            Some(e) if e == 0.0 => WallMode::Stick,
+            Some(0.0) => WallMode::Stick,
             _ => WallMode::Contact,
         }
     }
@@ -289,6 +289,15 @@ impl Wall {
     }
 }
 
+/// Rotates `v` by `angle` about the unit axis `a` (Rodrigues).
+pub fn rotate(v: &V3, a: &V3, angle: f64) -> V3 {
+    if angle == 0.0 {
+        return *v;
+    }
+    let (s, c) = angle.sin_cos();
+    v * c + a.cross(v) * s + a * (a.dot(v) * (1.0 - c))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -316,11 +325,3 @@ mod tests {
     }
 }
 
-/// Rotates `v` by `angle` about the unit axis `a` (Rodrigues).
-pub fn rotate(v: &V3, a: &V3, angle: f64) -> V3 {
-    if angle == 0.0 {
-        return *v;
-    }
-    let (s, c) = angle.sin_cos();
-    v * c + a.cross(v) * s + a * (a.dot(v) * (1.0 - c))
-}
