@@ -9,7 +9,7 @@
 //!    a `[[pair]]` block overrides it (0.5% tolerance).
 
 use dem_core::V3;
-use dem_suite::{material, sim, v};
+use dem_suite::{material, run_through_contact, sim, v};
 
 const R: f64 = 0.5e-3;
 
@@ -28,15 +28,7 @@ fn head_on(materials: &str, a: &str, b: &str, periodic: bool) -> f64 {
         v(v2)
     );
     let mut s = sim(&text);
-    let mut touched = false;
-    for _ in 0..200_000 {
-        s.step().unwrap();
-        let c = s.observe().contacts;
-        touched |= c > 0;
-        if touched && c == 0 {
-            break;
-        }
-    }
+    let touched = run_through_contact(&mut s, 200_000);
     assert!(touched, "the spheres never met");
     let p = &s.particles;
     (p.vel[1][0] - p.vel[0][0]) / 0.5

@@ -6,6 +6,7 @@
 //! - Hertz (Johnson 1985): x_max = (15 mu v^2 / (16 E* sqrt(R*)))^(2/5),
 //!   F_max = 4/3 E* sqrt(R*) x_max^(3/2), t_c = 2.9432 x_max / v; restitution from the
 //!   calibrated Tsuji-type damping.
+//!
 //! Tolerances (from the foundation issue): restitution within 0.5% (Hooke) and 1% (Hertz) at the
 //! automatic dt; elastic t_c, x_max, F_max within 1%.
 

@@ -5,7 +5,7 @@
 
 use dem_core::walls::{Geometry, Motion, Wall};
 use dem_core::V3;
-use dem_suite::{material, scratch, sim, v};
+use dem_suite::{material, run_through_contact, scratch, sim, v};
 
 const CUBE_V: [[f64; 3]; 8] =
     [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
@@ -100,15 +100,7 @@ fn sphere_bounces_on_the_mesh_top_face() {
             v(V3::new(0.0, 0.0, -0.5))
         );
         let mut s = sim(&mesh_scene(&dir, file, &particles));
-        let mut touched = false;
-        for _ in 0..100_000 {
-            s.step().unwrap();
-            let c = s.observe().contacts;
-            touched |= c > 0;
-            if touched && c == 0 {
-                break;
-            }
-        }
+        let touched = run_through_contact(&mut s, 100_000);
         let vel = s.particles.vel[0];
         let e = vel[2] / 0.5;
         println!("{file}: eps requested 0.6, achieved {e:.5}, sideways {:.2e} m/s", vel.xy().norm());

@@ -4,7 +4,7 @@
 //! code itself is checked against a brute-force sampler in `dem-core` (walls::closest).
 
 use dem_core::V3;
-use dem_suite::{material, sim, v};
+use dem_suite::{material, run_through_contact, sim, v};
 
 const R: f64 = 0.01;
 const E: f64 = 0.6;
@@ -20,15 +20,7 @@ fn bounce(name: &str, wall: &str, c: V3, n: V3) {
         v(-n * 0.5)
     );
     let mut s = sim(&text);
-    let mut touched = false;
-    for _ in 0..1_000_000 {
-        s.step().unwrap();
-        let c = s.observe().contacts;
-        touched |= c > 0;
-        if touched && c == 0 {
-            break;
-        }
-    }
+    let touched = run_through_contact(&mut s, 1_000_000);
     assert!(touched, "{name}: the sphere never touched the wall");
     let vel = s.particles.vel[0];
     let e = vel.norm() / 0.5;

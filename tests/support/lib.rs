@@ -45,3 +45,18 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).expect("create scratch directory");
     d
 }
+
+/// Steps until a contact has begun and every contact has ended again (at most `max_steps`);
+/// returns whether a contact happened.
+pub fn run_through_contact(s: &mut Simulation, max_steps: u64) -> bool {
+    let mut touched = false;
+    for _ in 0..max_steps {
+        s.step().expect("step");
+        let c = s.observe().contacts;
+        touched |= c > 0;
+        if touched && c == 0 {
+            break;
+        }
+    }
+    touched
+}
