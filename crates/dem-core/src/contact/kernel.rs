@@ -277,7 +277,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             return None;
         }
         let dist = r2.sqrt();
-        let n = if dist > 0.0 { d / dist } else { V3::z() };
+        let n = if dist > 0.0 { d * (1.0 / dist) } else { V3::z() }; // one division, not three
         let x = rs - dist;
         Some((n, x, ctx.radius[i] - 0.5 * x, ctx.radius[j] - 0.5 * x))
     }

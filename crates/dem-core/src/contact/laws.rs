@@ -220,7 +220,7 @@ impl Tangential for TangentialSpring {
         if f2 > fc * fc {
             f *= fc / f2.sqrt();
             *s = match self.overflow {
-                Overflow::Truncate if nf.k_t > 0.0 => -(f + u_t * c_t) / nf.k_t,
+                Overflow::Truncate if nf.k_t > 0.0 => (f + u_t * c_t) * (-1.0 / nf.k_t),
                 _ => V3::zeros(),
             };
         }
@@ -272,7 +272,7 @@ impl Rolling for RollingSpring {
         let m2 = m.norm_squared();
         if m2 > mc * mc {
             m *= mc / m2.sqrt();
-            *th = if k_r > 0.0 { -m / k_r } else { V3::zeros() };
+            *th = if k_r > 0.0 { m * (-1.0 / k_r) } else { V3::zeros() };
         }
         m
     }

@@ -213,7 +213,7 @@ impl Placed<'_> {
         }
         let dist = dist2.sqrt();
         // a centre exactly on the surface: push along the wall's axis (any fixed choice works)
-        let normal = if dist > 0.0 { d / dist } else { *a };
+        let normal = if dist > 0.0 { d * (1.0 / dist) } else { *a };
         Some(SurfacePoint { point, normal, dist })
     }
 
