@@ -127,6 +127,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             DampingVelocity::Predicted
         }
     };
+    if let Some(v) = s.impact_speed {
+        c.check(v.is_finite() && v > 0.0, "simulation.impact-speed", "must be a positive speed in m/s (it sets the Hertz contact duration)");
+    }
     let overlap_tol = s.overlap_tolerance.unwrap_or(0.01);
     c.check(overlap_tol >= 0.0, "simulation.overlap-tolerance", "must be >= 0 (a fraction of the smaller radius)");
 
@@ -288,9 +291,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                     format!("spacing {} (less twice the jitter) is smaller than the largest diameter {}: neighbours would overlap", l.spacing, 2.0 * rmax),
                 );
             if ok {
-                let counts: Vec<usize> = (0..3).map(|k| ((hi[k] - lo[k]) / l.spacing + 1e-9).floor() as usize).collect();
-                let total = counts[0] * counts[1] * counts[2];
-                if c.check(total > 0 && total <= 50_000_000, key("lattice.max"), format!("gives {total} sites; allowed 1 to 5e7")) {
+                let per_axis: Vec<f64> = (0..3).map(|k| ((hi[k] - lo[k]) / l.spacing + 1e-9).floor()).collect();
+                let sites: f64 = per_axis.iter().product();
+                let counts: Vec<usize> = per_axis.iter().map(|&x| x.min(5e7) as usize).collect();
+                if c.check(sites >= 1.0 && sites <= 5e7, key("lattice.max"), format!("gives {sites:.3e} sites; allowed 1 to 5e7")) {
                     for kz in 0..counts[2] {
                         for ky in 0..counts[1] {
                             for kx in 0..counts[0] {
@@ -329,6 +333,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                         pos.extend(v);
                         rad.extend(radii);
                     }
+                    Err(usize::MAX) => c.bad(
+                        key("random.region.box.max"),
+                        "the box spans more than 1e8 particle diameters cubed; random placement needs a box closer to the particles' size",
+                    ),
                     Err(placed) => c.bad(
                         key("random.count"),
                         format!(
@@ -696,14 +704,16 @@ fn radius_range(c: &mut Ctx, v: &toml::Value, key: &str) -> Option<(f64, f64)> {
 }
 
 /// Random sequential addition of spheres with the given radii into a box, on a hash grid.
-/// `Err(placed)` when 2000 attempts per particle were not enough.
+/// `Err(placed)` when 2000 attempts per particle were not enough, `Err(usize::MAX)` for a box
+/// of more than 1e8 cells.
 fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>, usize> {
     let rmax = radii.iter().cloned().fold(0.0, f64::max);
     let h = 2.0 * rmax;
-    let dims: Vec<usize> = (0..3).map(|k| (((hi[k] - lo[k]) / h).floor() as usize).max(1)).collect();
-    if dims.iter().product::<usize>() > 100_000_000 {
-        return Err(0);
+    let cells: f64 = (0..3).map(|k| ((hi[k] - lo[k]) / h).floor().max(1.0)).product();
+    if !(cells <= 1e8) {
+        return Err(usize::MAX); // more than 1e8 particle-sized cells: too large to fill this way
     }
+    let dims: Vec<usize> = (0..3).map(|k| (((hi[k] - lo[k]) / h).floor() as usize).max(1)).collect();
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
     let cell = |x: &V3| -> [usize; 3] {
         let mut c = [0; 3];
