@@ -73,6 +73,15 @@ fn print_check(s: &Scene) {
     println!("particles        {}", s.particles.len());
     println!("materials        {}", s.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "));
     println!("walls            {}", s.walls.len());
+    for w in &s.walls {
+        let params: Vec<String> = w.geometry.parameters().iter().map(|(k, v)| format!("{k} = {v:?}")).collect();
+        let mode = match w.mode() {
+            dem_core::walls::WallMode::Contact => String::new(),
+            dem_core::walls::WallMode::Stick => " (sticks particles)".into(),
+            dem_core::walls::WallMode::Destroy => " (removes particles)".into(),
+        };
+        println!("  {:<14} {:<17} origin {:?} {}{mode}", w.name, w.geometry.type_name(), w.origin.as_slice(), params.join(", "));
+    }
     println!("contact model    {}", sim.kernel_name());
     println!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
     println!(
