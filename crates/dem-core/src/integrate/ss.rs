@@ -3,7 +3,7 @@
 //! One step from (x_n, v_n, F_n):
 //!   v_{n+1/2} = v_n + F_n / m dt/2,   x_{n+1} = x_n + v_{n+1/2} dt      ([`kick_drift`])
 //!   F_{n+1} = F(x_{n+1}, v*)                                           (the contact kernel)
-//!   v_{n+1} = v_{n+1/2} + F_{n+1} / m dt/2                             ([`crate::contact::Kick`])
+//!   v_{n+1} = v_{n+1/2} + F_{n+1} / m dt/2                             ([`crate::contact::Finish`])
 //! and likewise for w with torque / I. The dashpots see v* = v_{n+1/2} + F_n / m dt/2, a prediction
 //! of v_{n+1} that makes the damping second order in dt ([`crate::scene::DampingVelocity`]).
 
