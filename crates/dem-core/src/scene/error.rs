@@ -19,7 +19,7 @@ pub enum SceneError {
     UnknownKey {
         /// The key as written.
         key: String,
-        /// " in [[material]]" etc.
+        /// Where it was found, e.g. " in \[\[material\]\]" (the enclosing table header).
         context: String,
         /// Byte range of the key.
         span: Option<Range<usize>>,
