@@ -144,3 +144,21 @@ fn unknown_wall_type_and_misplaced_wall_key() {
     let text = GOOD.replace("type = \"plane\"", "type = \"disk\"\nradius = 0.1\nlength = 0.2");
     rejects("wall-key", &text, &["`wall[0].length`", "does not apply to a \"disk\" wall", "radius, hole-radius"]);
 }
+
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    // `dem-cli check scene | head -1` closes the pipe early; the CLI must not panic on it
+    let dir = scratch("closed-stdout");
+    let path = dir.join("good.toml");
+    std::fs::write(&path, GOOD).unwrap();
+    let mut child = std::process::Command::new(dem_suite::cli_path())
+        .args(["check", path.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -10,6 +10,30 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+/// Like `println!`, but a closed stdout (e.g. piped into `head`) is not a panic.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// Like `eprintln!`, ignoring a closed stderr.
+macro_rules! err {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
+/// Like `eprint!`, ignoring a closed stderr.
+macro_rules! err_raw {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = write!(std::io::stderr(), $($t)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(name = "dem-cli", version, about = "Granular dynamics with the soft-sphere discrete element method")]
 struct Cli {
@@ -58,7 +82,7 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprint!("{e}");
+                err_raw!("{e}");
                 ExitCode::from(2)
             }
         },
@@ -69,10 +93,10 @@ fn main() -> ExitCode {
 fn print_check(s: &Scene) {
     let sim = Simulation::new(s);
     let steps = (s.duration / s.dt).round() as u64;
-    println!("scene            {}", s.file);
-    println!("particles        {}", s.particles.len());
-    println!("materials        {}", s.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "));
-    println!("walls            {}", s.walls.len());
+    out!("scene            {}", s.file);
+    out!("particles        {}", s.particles.len());
+    out!("materials        {}", s.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "));
+    out!("walls            {}", s.walls.len());
     for w in &s.walls {
         let params: Vec<String> = w.geometry.parameters().iter().map(|(k, v)| format!("{k} = {v:?}")).collect();
         let mode = match w.mode() {
@@ -80,30 +104,30 @@ fn print_check(s: &Scene) {
             dem_core::walls::WallMode::Stick => " (sticks particles)".into(),
             dem_core::walls::WallMode::Destroy => " (removes particles)".into(),
         };
-        println!("  {:<14} {:<17} origin {:?} {}{mode}", w.name, w.geometry.type_name(), w.origin.as_slice(), params.join(", "));
+        out!("  {:<14} {:<17} origin {:?} {}{mode}", w.name, w.geometry.type_name(), w.origin.as_slice(), params.join(", "));
     }
-    println!("contact model    {}", sim.kernel_name());
-    println!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
-    println!(
+    out!("contact model    {}", sim.kernel_name());
+    out!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
+    out!(
         "dt               {:.4e} s ({}; {:.1} steps per contact)",
         s.dt,
         if s.dt_auto { format!("auto, {} of t_c", s.dt_fraction) } else { "fixed".into() },
         s.contact_time.t_c / s.dt
     );
-    println!("steps            {steps} over {} s", s.duration);
-    println!("frames           {}", (s.duration / s.output.interval).floor() as u64 + 1);
-    println!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
+    out!("steps            {steps} over {} s", s.duration);
+    out!("frames           {}", (s.duration / s.output.interval).floor() as u64 + 1);
+    out!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
 }
 
 fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool, timing: bool) -> ExitCode {
     if threads == Some(0) {
-        eprintln!("error: --threads must be at least 1");
+        err!("error: --threads must be at least 1");
         return ExitCode::from(2);
     }
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("error: cannot start the worker threads: {e}");
+            err!("error: cannot start the worker threads: {e}");
             return ExitCode::from(1);
         }
     };
@@ -115,14 +139,14 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     let scene = match Scene::load(path, set) {
         Ok(s) => s,
         Err(e) => {
-            eprint!("{e}");
+            err_raw!("{e}");
             return ExitCode::from(2);
         }
     };
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
     if let Err(e) = std::fs::create_dir_all(&dir) {
-        eprintln!("error: cannot create the output directory {}: {e}", dir.display());
+        err!("error: cannot create the output directory {}: {e}", dir.display());
         return ExitCode::from(2);
     }
     let h5 = dir.join(format!("{stem}.h5"));
@@ -130,7 +154,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     let mut writer = match H5mdWriter::create(&h5, &sim, &scene.source) {
         Ok(w) => w,
         Err(e) => {
-            eprintln!("error: cannot write the output: {e}");
+            err!("error: cannot write the output: {e}");
             return ExitCode::from(1);
         }
     };
@@ -148,7 +172,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     let mut stepping = Duration::ZERO;
     let write = |w: &mut H5mdWriter, sim: &Simulation| w.write_frame(sim, &sim.observe());
     if let Err(e) = write(&mut writer, &sim) {
-        eprintln!("error: {e}");
+        err!("error: {e}");
         return ExitCode::from(1);
     }
     // Frame k is written at step round(k interval / dt), and the last state always.
@@ -161,19 +185,19 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         stepping += t0.elapsed();
         if let Err(e) = res {
             bar.abandon();
-            eprintln!("error: {e}");
-            eprintln!("{} frames were written to {} before the failure", writer.frames(), h5.display());
+            err!("error: {e}");
+            err!("{} frames were written to {} before the failure", writer.frames(), h5.display());
             return ExitCode::from(1);
         }
         while frame_step(next) <= sim.step_count {
             next += 1;
         }
         if timing {
-            eprintln!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
+            err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
         }
         if let Err(e) = write(&mut writer, &sim) {
             bar.abandon();
-            eprintln!("error: {e}");
+            err!("error: {e}");
             return ExitCode::from(1);
         }
         bar.set_position(sim.step_count);
@@ -182,7 +206,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     bar.finish_and_clear();
     if !quiet {
         let ps = (sim.particles.len() as f64 * total as f64).max(1.0);
-        println!(
+        out!(
             "{}: {} particles, {} steps (t = {:.4e} s) in {:.2} s stepping, {:.4} us per particle-step, {} threads; {} frames -> {}",
             scene.file,
             sim.particles.len(),
@@ -196,7 +220,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         );
         let t = &sim.times;
         let us = |x: f64| x * 1e6 / ps;
-        println!(
+        out!(
             "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
             us(t.drift),
             us(t.neighbor),
