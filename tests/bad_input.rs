@@ -147,12 +147,11 @@ fn unknown_wall_type_and_misplaced_wall_key() {
 
 #[test]
 fn closed_stdout_is_not_a_panic() {
-    // `dem-cli check scene | head -1` closes the pipe early; the CLI must not panic on it
-    let dir = scratch("closed-stdout");
-    let path = dir.join("good.toml");
-    std::fs::write(&path, GOOD).unwrap();
+    // `dem-cli check scene | head -1` closes the pipe early; the CLI must not panic on it (the
+    // settle scene takes long enough to load that the pipe is closed before the first line)
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/settle.toml");
     let mut child = std::process::Command::new(dem_suite::cli_path())
-        .args(["check", path.to_str().unwrap()])
+        .args(["check", path])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
