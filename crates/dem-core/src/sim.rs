@@ -267,6 +267,7 @@ impl Simulation {
     fn wall_events(&mut self, t: f64) -> f64 {
         let p = &mut self.particles;
         let nl = &self.nl;
+        let placed: Vec<_> = self.walls.iter().map(|w| w.at(t)).collect(); // once per call, not per particle
         let mut disp2 = 0.0f64;
         if nl.wall_start.len() == p.len() + 1 {
             for i in 0..p.len() {
@@ -277,7 +278,7 @@ impl Simulation {
                     let w = nl.wall_ids[g] as usize;
                     let wall = &self.walls[w];
                     let mode = wall.mode();
-                    if mode == WallMode::Contact || wall.closest(&p.pos[i], t, p.radius[i]).is_none() {
+                    if mode == WallMode::Contact || placed[w].closest(&p.pos[i], p.radius[i]).is_none() {
                         continue;
                     }
                     self.frozen[i] = true;
@@ -287,7 +288,7 @@ impl Simulation {
                         p.omega[i] = V3::zeros();
                         disp2 = f64::INFINITY;
                     } else {
-                        let local = rotate(&(p.pos[i] - wall.origin_at(t)), &wall.orient, -wall.angle_at(t));
+                        let local = rotate(&(p.pos[i] - placed[w].origin), &wall.orient, -wall.angle_at(t));
                         self.stuck[i] = Some(Stuck { wall: w, local });
                         self.stuck_list.push(i);
                     }
@@ -298,14 +299,14 @@ impl Simulation {
         let x_ref = nl.reference();
         for &i in &self.stuck_list {
             let Some(st) = self.stuck[i] else { continue };
-            let wall = &self.walls[st.wall];
-            let x = wall.origin_at(t) + rotate(&st.local, &wall.orient, wall.angle_at(t));
+            let (wall, at) = (&self.walls[st.wall], &placed[st.wall]);
+            let x = at.origin + rotate(&st.local, &wall.orient, wall.angle_at(t));
             if x_ref.len() == p.len() {
                 disp2 = disp2.max(self.domain.delta(&x, &x_ref[i]).norm_squared());
             }
             p.pos[i] = x;
-            p.vel[i] = wall.velocity_at(&x, t);
-            p.omega[i] = wall.spin();
+            p.vel[i] = at.velocity_at(&x);
+            p.omega[i] = at.spin;
             self.vel_pred[i] = p.vel[i];
             self.omega_pred[i] = p.omega[i];
         }

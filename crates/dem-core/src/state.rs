@@ -69,13 +69,4 @@ impl Particles {
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().cloned().fold(0.0, f64::max)
     }
-
-    /// Returns the first particle with a non-finite position, velocity or spin.
-    pub fn first_non_finite(&self) -> Option<usize> {
-        (0..self.len()).find(|&i| {
-            !(self.pos[i].iter().all(|x| x.is_finite())
-                && self.vel[i].iter().all(|x| x.is_finite())
-                && self.omega[i].iter().all(|x| x.is_finite()))
-        })
-    }
 }

@@ -461,19 +461,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     vs[a] += dv;
                     ws[a] += dw;
                     if c.mode == Finish::KickDrift {
-                        // opening half kick and drift of the next step, the same operations as a
-                        // separate pass would do (so results do not depend on the fusion)
-                        vs[a] += dv;
-                        ws[a] += dw;
-                        xs[a] += vs[a] * c.dt;
-                        c.domain.wrap(&mut xs[a]);
-                        if c.predict {
-                            vps[a] = vs[a] + dv;
-                            wps[a] = ws[a] + dw;
-                        } else {
-                            vps[a] = vs[a];
-                            wps[a] = ws[a];
-                        }
+                        // opening half kick and drift of the next step (the same function as the
+                        // separate pass, so results do not depend on the fusion)
+                        crate::integrate::ss::open_step(&mut xs[a], &mut vs[a], &mut ws[a], &mut vps[a], &mut wps[a], dv, dw, c.dt, c.domain, c.predict);
                         v2 = v2.max(vps[a].norm_squared());
                         d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
                     }

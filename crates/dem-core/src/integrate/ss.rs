@@ -13,6 +13,25 @@ use rayon::prelude::*;
 
 const MIN_LEN: usize = 4096;
 
+/// One particle's opening half kick (`dv`, `dw`: F/m dt/2, T/I dt/2) and drift, and the dashpot
+/// velocities for the force pass. Both the separate opening pass ([`kick_drift`]) and the
+/// particle pass that fuses it into the previous step call this, so they agree to the bit.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn open_step(x: &mut V3, v: &mut V3, w: &mut V3, vp: &mut V3, wp: &mut V3, dv: V3, dw: V3, dt: f64, domain: &Domain, predict: bool) {
+    *v += dv;
+    *w += dw;
+    *x += *v * dt;
+    domain.wrap(x);
+    if predict {
+        *vp = *v + dv;
+        *wp = *w + dw;
+    } else {
+        *vp = *v;
+        *wp = *w;
+    }
+}
+
 /// First half kick and drift; fills the predicted velocities `vp`, `wp` used by the force pass.
 /// Returns the largest speed among `vp` and the largest squared displacement from `x_ref` (the
 /// positions at the last neighbour build; infinite when it does not match), so the rebuild test
@@ -41,17 +60,7 @@ pub fn kick_drift(
         .map(|(i, ((((x, v), w), vp), wp))| {
             let dv = force[i] * (h / mass[i]);
             let dw = torque[i] * (h / inertia[i]);
-            *v += dv;
-            *w += dw;
-            *x += *v * dt;
-            domain.wrap(x);
-            if predict {
-                *vp = *v + dv;
-                *wp = *w + dw;
-            } else {
-                *vp = *v;
-                *wp = *w;
-            }
+            open_step(x, v, w, vp, wp, dv, dw, dt, domain, predict);
             let disp2 = if have_ref { domain.delta(x, &x_ref[i]).norm_squared() } else { f64::INFINITY };
             (vp.norm_squared(), disp2)
         })
