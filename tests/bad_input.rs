@@ -107,7 +107,10 @@ fn syntax_error() {
 
 #[test]
 fn several_errors_are_reported_together() {
-    let text = GOOD.replace("restitution = 0.5", "restitution = -1.0").replace("radius = 0.5e-3", "radius = 0.0").replace("duration = 0.001", "duration = -1.0");
+    let text = GOOD
+        .replace("restitution = 0.5", "restitution = -1.0")
+        .replace("radius = 0.5e-3", "radius = 0.0")
+        .replace("duration = 0.001", "duration = -1.0");
     rejects("several", &text, &["`simulation.duration`", "`material[0].restitution`", "`particles[0].radius`"]);
 }
 

@@ -47,7 +47,10 @@ fn elastic_pile_conserves_energy() {
 fn cluster_collision_conserves_momentum() {
     let mut text = format!(
         "[simulation]\ndt = \"auto\"\nduration = 1.0\nseed = 5\n\n{}\n",
-        material("m", "stiffness = 1.0e4\nrestitution = 0.4\nfriction = 0.6\nrolling-friction = 0.1\ntwisting-friction = 0.1\ntangential-damping = 0.3")
+        material(
+            "m",
+            "stiffness = 1.0e4\nrestitution = 0.4\nfriction = 0.6\nrolling-friction = 0.1\ntwisting-friction = 0.1\ntangential-damping = 0.3"
+        )
     );
     for (lo, vx) in [(0.0, 0.4), (0.0102, -0.3)] {
         text += &format!(

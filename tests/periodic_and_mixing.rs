@@ -17,7 +17,8 @@ fn head_on(materials: &str, a: &str, b: &str, periodic: bool) -> f64 {
     let l = 0.01;
     let (x1, x2) = if periodic { (l - 1.05 * R, 1.05 * R) } else { (0.005 - 1.05 * R, 0.005 + 1.05 * R) };
     let (v1, v2) = (V3::new(0.25, 0.0, 0.0), V3::new(-0.25, 0.0, 0.0)); // towards each other (across the boundary if periodic)
-    let domain = if periodic { format!("[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [{l}, {l}, {l}]\nperiodic = [true, true, true]\n") } else { String::new() };
+    let domain =
+        if periodic { format!("[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [{l}, {l}, {l}]\nperiodic = [true, true, true]\n") } else { String::new() };
     let text = format!(
         "[simulation]\nduration = 1.0\n{domain}\n{materials}\n\
          [[particles]]\nmaterial = \"{a}\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\n\

@@ -53,7 +53,11 @@ fn impact(mat: &str, wall: bool, dt_fraction: Option<f64>) -> Impact {
     let mut s = sim(&text);
     let overlap = |s: &dem_core::Simulation| {
         let p = &s.particles;
-        if wall { R - p.pos[0][2] } else { 2.0 * R - (p.pos[1] - p.pos[0]).norm() }
+        if wall {
+            R - p.pos[0][2]
+        } else {
+            2.0 * R - (p.pos[1] - p.pos[0]).norm()
+        }
     };
     let (mut t_in, mut t_out) = (None, None);
     let (mut max_x, mut max_f) = (0.0f64, 0.0f64);

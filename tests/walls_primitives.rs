@@ -76,11 +76,21 @@ fn triangle_and_rectangle_faces_edges_vertices_and_degenerate() {
     bounce("triangle face", tri, V3::new(0.05, 0.05, 0.0), V3::z());
     bounce("triangle hypotenuse edge", tri, V3::new(0.1, 0.1, 0.0), V3::new(1.0, 1.0, 0.5));
     bounce("triangle vertex", tri, V3::new(0.2, 0.0, 0.0), V3::new(1.0, -0.5, -0.3));
-    bounce("triangle with a zero vector (a line)", "type = \"triangle\"\nvertex1 = [0.2, 0.0, 0.0]\nvertex2 = [0.0, 0.0, 0.0]", V3::new(0.1, 0.0, 0.0), V3::new(0.0, 1.0, 1.0));
+    bounce(
+        "triangle with a zero vector (a line)",
+        "type = \"triangle\"\nvertex1 = [0.2, 0.0, 0.0]\nvertex2 = [0.0, 0.0, 0.0]",
+        V3::new(0.1, 0.0, 0.0),
+        V3::new(0.0, 1.0, 1.0),
+    );
     let rect = "type = \"rectangle\"\norigin = [0.0, 0.0, 0.0]\nvertex1 = [0.2, 0.0, 0.0]\nvertex2 = [0.0, 0.1, 0.0]";
     bounce("rectangle face", rect, V3::new(0.15, 0.08, 0.0), -V3::z());
     bounce("rectangle far edge", rect, V3::new(0.1, 0.1, 0.0), V3::new(0.0, 1.0, 0.0));
-    bounce("rectangle of zero vectors (a point)", "type = \"rectangle\"\nvertex1 = [0.0, 0.0, 0.0]\nvertex2 = [0.0, 0.0, 0.0]", V3::zeros(), V3::new(0.3, 0.3, 1.0));
+    bounce(
+        "rectangle of zero vectors (a point)",
+        "type = \"rectangle\"\nvertex1 = [0.0, 0.0, 0.0]\nvertex2 = [0.0, 0.0, 0.0]",
+        V3::zeros(),
+        V3::new(0.3, 0.3, 1.0),
+    );
 }
 
 #[test]

@@ -151,16 +151,7 @@ impl PairTable {
                         let g = |m: &Material| m.young / (2.0 * (1.0 + m.poisson));
                         let g_star = 1.0 / ((2.0 - ma.poisson) / g(ma) + (2.0 - mb.poisson) / g(mb));
                         let k_n = 4.0 / 3.0 * e_star;
-                        PairParams {
-                            k_n,
-                            k_t: 8.0 * g_star,
-                            damp_n: hertz_damping_alpha(e) * k_n.sqrt(),
-                            ct_frac,
-                            mu_s,
-                            mu_r,
-                            mu_t,
-                            restitution: e,
-                        }
+                        PairParams { k_n, k_t: 8.0 * g_star, damp_n: hertz_damping_alpha(e) * k_n.sqrt(), ct_frac, mu_s, mu_r, mu_t, restitution: e }
                     }
                 };
                 params[a * n + b] = p;

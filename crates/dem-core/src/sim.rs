@@ -1,8 +1,7 @@
 //! [`Simulation`]: the state, the chosen kernel and scratch buffers; `step()`.
 
-use crate::diag::StageTimes;
-use std::time::Instant;
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
+use crate::diag::StageTimes;
 use crate::domain::Domain;
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
@@ -10,6 +9,7 @@ use crate::neighbor::NeighborList;
 use crate::scene::{DampingVelocity, Scene};
 use crate::state::{Particles, V3};
 use crate::walls::{rotate, Wall, WallMode};
+use std::time::Instant;
 
 /// A runtime failure, naming the particle, step and time.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -77,12 +77,7 @@ pub struct Simulation {
 impl Simulation {
     /// Builds the simulation of a validated scene, choosing the contact kernel once.
     pub fn new(scene: &Scene) -> Self {
-        let kernel = build_kernel(
-            scene.materials[0].normal,
-            scene.uses_friction.then_some(scene.overflow),
-            scene.uses_rolling,
-            scene.uses_twisting,
-        );
+        let kernel = build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
         let n = scene.particles.len();
         Simulation {
             particles: scene.particles.clone(),

@@ -1,12 +1,12 @@
 //! The contact kernel: every pair and wall contact of one step, monomorphised per law combination.
 
 use super::laws::*;
+use crate::diag::StageTimes;
 use crate::domain::Domain;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList};
 use crate::state::V3;
 use crate::walls::{Placed, Wall};
-use crate::diag::StageTimes;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -255,10 +255,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let m = self.roll.torque(&g, &nf, &mut h.1, p) + self.twist.torque(&g, &nf, &mut h.2, p);
         let nxft = n.cross(&ft);
         let energy = if want_energy {
-            self.normal.energy(x, r_eff, p)
-                + self.tan.energy(&h.0, &nf)
-                + self.roll.energy(&h.1, &g, &nf, p)
-                + self.twist.energy(&h.2, &g, &nf, p)
+            self.normal.energy(x, r_eff, p) + self.tan.energy(&h.0, &nf) + self.roll.energy(&h.1, &g, &nf, p) + self.twist.energy(&h.2, &g, &nf, p)
         } else {
             0.0
         };
@@ -288,21 +285,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let (mi, mj) = (ctx.mass[i], ctx.mass[j]);
         let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
         let p = ctx.table.get(ctx.material[i], ctx.material[j]);
-        self.contact(
-            n,
-            x,
-            l_p,
-            l_n,
-            ctx.vel[i] - ctx.vel[j],
-            ctx.omega[i],
-            ctx.omega[j],
-            ri * rj / (ri + rj),
-            mi * mj / (mi + mj),
-            ctx.dt,
-            h,
-            p,
-            e,
-        )
+        self.contact(n, x, l_p, l_n, ctx.vel[i] - ctx.vel[j], ctx.omega[i], ctx.omega[j], ri * rj / (ri + rj), mi * mj / (mi + mj), ctx.dt, h, p, e)
     }
 
     #[inline(always)]
@@ -463,7 +446,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     if c.mode == Finish::KickDrift {
                         // opening half kick and drift of the next step (the same function as the
                         // separate pass, so results do not depend on the fusion)
-                        crate::integrate::ss::open_step(&mut xs[a], &mut vs[a], &mut ws[a], &mut vps[a], &mut wps[a], dv, dw, c.dt, c.domain, c.predict);
+                        crate::integrate::ss::open_step(
+                            &mut xs[a],
+                            &mut vs[a],
+                            &mut ws[a],
+                            &mut vps[a],
+                            &mut wps[a],
+                            dv,
+                            dw,
+                            c.dt,
+                            c.domain,
+                            c.predict,
+                        );
                         v2 = v2.max(vps[a].norm_squared());
                         d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
                     }
@@ -534,13 +528,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 /// Builds the kernel for one scene: one monomorphised combination of laws, chosen here once.
 /// `tangential` is `None` for a frictionless scene.
 pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bool, twisting: bool) -> Box<dyn StepKernel> {
-    fn mk<N: Normal, T: Tangential, R: Rolling, W: Twisting>(
-        n: N,
-        t: T,
-        r: R,
-        w: W,
-        names: [&'static str; 4],
-    ) -> Box<dyn StepKernel> {
+    fn mk<N: Normal, T: Tangential, R: Rolling, W: Twisting>(n: N, t: T, r: R, w: W, names: [&'static str; 4]) -> Box<dyn StepKernel> {
         Box::new(Kernel {
             laws: Laws { normal: n, tan: t, roll: r, twist: w },
             names,

@@ -9,6 +9,6 @@ mod laws;
 
 pub use kernel::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 pub use laws::{
-    hertz_damping_alpha, hertz_restitution, Geom, Hertz, Hooke, Normal, NormalOut, Off, Rolling, RollingSpring,
-    Tangential, TangentialSpring, Twisting, TwistingSpring,
+    hertz_damping_alpha, hertz_restitution, Geom, Hertz, Hooke, Normal, NormalOut, Off, Rolling, RollingSpring, Tangential, TangentialSpring,
+    Twisting, TwistingSpring,
 };

@@ -36,15 +36,7 @@ pub fn open_step(x: &mut V3, v: &mut V3, w: &mut V3, vp: &mut V3, wp: &mut V3, d
 /// Returns the largest speed among `vp` and the largest squared displacement from `x_ref` (the
 /// positions at the last neighbour build; infinite when it does not match), so the rebuild test
 /// needs no pass of its own.
-pub fn kick_drift(
-    p: &mut Particles,
-    dt: f64,
-    domain: &Domain,
-    predict: bool,
-    vp: &mut [V3],
-    wp: &mut [V3],
-    x_ref: &[V3],
-) -> (f64, f64) {
+pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3], x_ref: &[V3]) -> (f64, f64) {
     let have_ref = x_ref.len() == p.pos.len();
     let h = 0.5 * dt;
     let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
@@ -67,4 +59,3 @@ pub fn kick_drift(
         .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
     (v2.sqrt(), d2)
 }
-

@@ -77,7 +77,13 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
         sorted[fill[c as usize] as usize] = i as u32;
         fill[c as usize] += 1;
     }
-    let offsets = |k: usize| -> &'static [i64] { if dims[k] == 1 { &[0] } else { &[-1, 0, 1] } };
+    let offsets = |k: usize| -> &'static [i64] {
+        if dims[k] == 1 {
+            &[0]
+        } else {
+            &[-1, 0, 1]
+        }
+    };
     let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|ch| {

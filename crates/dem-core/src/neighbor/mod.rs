@@ -57,7 +57,6 @@ impl NeighborList {
         NeighborList { skin, ..Default::default() }
     }
 
-
     /// Positions at the last build (empty before the first).
     pub fn reference(&self) -> &[V3] {
         &self.x_ref

@@ -67,19 +67,12 @@ impl H5mdWriter {
         author.new_attr::<VarLenUnicode>().shape(()).create("name").map_err(err)?.write_scalar(&vstr("dem-cli user")).map_err(err)?;
         let creator = h5md.create_group("creator").map_err(err)?;
         creator.new_attr::<VarLenUnicode>().shape(()).create("name").map_err(err)?.write_scalar(&vstr("dem")).map_err(err)?;
-        creator
-            .new_attr::<VarLenUnicode>()
-            .shape(())
-            .create("version")
-            .map_err(err)?
-            .write_scalar(&vstr(env!("CARGO_PKG_VERSION")))
-            .map_err(err)?;
+        creator.new_attr::<VarLenUnicode>().shape(()).create("version").map_err(err)?.write_scalar(&vstr(env!("CARGO_PKG_VERSION"))).map_err(err)?;
 
         let all = file.create_group("particles").map_err(err)?.create_group("all").map_err(err)?;
         let bx = all.create_group("box").map_err(err)?;
         bx.new_attr::<i32>().shape(()).create("dimension").map_err(err)?.write_scalar(&3).map_err(err)?;
-        let boundary: Vec<VarLenUnicode> =
-            sim.domain.periodic.iter().map(|&p| vstr(if p { "periodic" } else { "none" })).collect();
+        let boundary: Vec<VarLenUnicode> = sim.domain.periodic.iter().map(|&p| vstr(if p { "periodic" } else { "none" })).collect();
         bx.new_attr_builder().with_data(&boundary).create("boundary").map_err(err)?;
         let (lo, hi) = extent(sim);
         bx.new_dataset_builder().with_data(&[hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]).create("edges").map_err(err)?;
@@ -155,13 +148,7 @@ impl H5mdWriter {
                 nums(key, &value)?;
             }
         }
-        params
-            .new_attr::<VarLenUnicode>()
-            .shape(())
-            .create("contact_model")
-            .map_err(err)?
-            .write_scalar(&vstr(&sim.kernel_name()))
-            .map_err(err)?;
+        params.new_attr::<VarLenUnicode>().shape(()).create("contact_model").map_err(err)?.write_scalar(&vstr(&sim.kernel_name())).map_err(err)?;
         file.flush().map_err(err)?;
         Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables })
     }
@@ -182,15 +169,7 @@ impl H5mdWriter {
         self.removed.value.resize((k + 1, n)).map_err(err)?;
         self.removed.value.write_slice(&flags, s![k..k + 1, ..]).map_err(err)?;
         append(&self.removed, k, sim.step_count, sim.time).map_err(err)?;
-        let values = [
-            o.kinetic,
-            o.rotational,
-            o.potential,
-            o.elastic,
-            o.contacts as f64,
-            o.max_overlap,
-            o.particles as f64,
-        ];
+        let values = [o.kinetic, o.rotational, o.potential, o.elastic, o.contacts as f64, o.max_overlap, o.particles as f64];
         for ((_, series), v) in self.observables.iter().zip(values) {
             series.value.resize(k + 1).map_err(err)?;
             series.value.write_slice(&[v], s![k..k + 1]).map_err(err)?;

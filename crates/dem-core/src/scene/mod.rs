@@ -113,11 +113,7 @@ impl Scene {
 
     /// Validates scene text; `file` names it in messages.
     pub fn parse(text: &str, file: &str, overrides: &[String]) -> Result<Scene, SceneErrors> {
-        let text = apply_overrides(text, overrides).map_err(|e| SceneErrors {
-            file: file.to_string(),
-            source: text.to_string(),
-            errors: vec![e],
-        })?;
+        let text = apply_overrides(text, overrides).map_err(|e| SceneErrors { file: file.to_string(), source: text.to_string(), errors: vec![e] })?;
         validate::validate(&text, file)
     }
 

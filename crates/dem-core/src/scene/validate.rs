@@ -49,12 +49,8 @@ fn from_toml_error(e: toml::de::Error, text: &str) -> SceneError {
     if let Some(rest) = msg.strip_prefix("unknown field `") {
         let key = rest.split('`').next().unwrap_or("").to_string();
         let valid: Vec<String> = rest.split('`').skip(2).step_by(2).map(|s| s.to_string()).collect();
-        let suggestion = valid
-            .iter()
-            .map(|v| (strsim::levenshtein(v, &key), v))
-            .filter(|(d, v)| *d <= 2.max(v.len() / 3))
-            .min()
-            .map(|(_, v)| v.clone());
+        let suggestion =
+            valid.iter().map(|v| (strsim::levenshtein(v, &key), v)).filter(|(d, v)| *d <= 2.max(v.len() / 3)).min().map(|(_, v)| v.clone());
         let context = span
             .as_ref()
             .and_then(|s| text[..s.start].lines().rev().find(|l| l.trim_start().starts_with('[')))
@@ -87,10 +83,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let s = &raw.simulation;
     match s.integrator.as_deref().unwrap_or("soft") {
         "soft" => {}
-        "hard" | "hybrid" => c.bad(
-            "simulation.integrator",
-            "the hard-sphere and hybrid integrators are not built yet (issues 4 and 9); valid now: \"soft\"",
-        ),
+        "hard" | "hybrid" => {
+            c.bad("simulation.integrator", "the hard-sphere and hybrid integrators are not built yet (issues 4 and 9); valid now: \"soft\"")
+        }
         other => c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\"")),
     }
     c.check(s.duration.is_finite() && s.duration > 0.0, "simulation.duration", "must be a positive number of simulated seconds");
@@ -288,7 +283,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 & c.check(
                     l.spacing * (1.0 - 2.0 * jitter) >= 2.0 * rmax,
                     key("lattice.spacing"),
-                    format!("spacing {} (less twice the jitter) is smaller than the largest diameter {}: neighbours would overlap", l.spacing, 2.0 * rmax),
+                    format!(
+                        "spacing {} (less twice the jitter) is smaller than the largest diameter {}: neighbours would overlap",
+                        l.spacing,
+                        2.0 * rmax
+                    ),
                 );
             if ok {
                 let per_axis: Vec<f64> = (0..3).map(|k| ((hi[k] - lo[k]) / l.spacing + 1e-9).floor()).collect();
@@ -390,7 +389,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             continue;
         }
         if raw_wall.angular_speed.is_some_and(|s| s != 0.0) && !geometry.axisymmetric() {
-            c.bad(key("angular-speed"), format!("a `{}` wall is not symmetric about its axis and cannot spin; use translation or oscillation", raw_wall.kind));
+            c.bad(
+                key("angular-speed"),
+                format!("a `{}` wall is not symmetric about its axis and cannot spin; use translation or oscillation", raw_wall.kind),
+            );
         }
         let material = match &raw_wall.material {
             Some(m) => find_material(c, m, key("material")),
@@ -410,7 +412,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         c.check(motion.frequency.is_finite() && motion.frequency >= 0.0, key("oscillation-frequency"), "must be >= 0 (Hz)");
         c.check(motion.angular_speed.is_finite(), key("angular-speed"), "must be finite (rad/s)");
         if let Some(e) = raw_wall.restitution {
-            c.check(e.is_finite() && e <= 1.0, key("restitution"), "must be <= 1: (0, 1] a contact, 0 sticks particles to the wall, < 0 removes them");
+            c.check(
+                e.is_finite() && e <= 1.0,
+                key("restitution"),
+                "must be <= 1: (0, 1] a contact, 0 sticks particles to the wall, < 0 removes them",
+            );
         }
         walls.push(Wall {
             restitution: raw_wall.restitution,
@@ -468,7 +474,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         let cut = 2.0 * (2.0 * particles.max_radius() + s.skin.unwrap_or(0.4 * particles.max_radius()));
         for k in 0..3 {
             if domain.periodic[k] && domain.period(k) < cut {
-                c.bad("domain.max", format!("the periodic length along {} must be at least {cut:.3e} m (twice the largest diameter plus skin)", ["x", "y", "z"][k]));
+                c.bad(
+                    "domain.max",
+                    format!("the periodic length along {} must be at least {cut:.3e} m (twice the largest diameter plus skin)", ["x", "y", "z"][k]),
+                );
             }
         }
     }
@@ -610,7 +619,11 @@ fn wall_geometry(c: &mut Ctx, r: &RawWall, w: usize) -> Option<Geometry> {
                 return None;
             };
             let (v1, v2) = (c.finite3(&a, &key("vertex1")), c.finite3(&b, &key("vertex2")));
-            if r.kind == "triangle" { Geometry::Triangle { v1, v2 } } else { Geometry::Rectangle { v1, v2 } }
+            if r.kind == "triangle" {
+                Geometry::Triangle { v1, v2 }
+            } else {
+                Geometry::Rectangle { v1, v2 }
+            }
         }
         "disk" => {
             let radius = length(c, r.radius, "radius", true);
@@ -768,14 +781,7 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>,
 /// when critically damped). Hertz: the elastic t_c = 2.868 (mu^2 / (R* E*^2 v))^(1/5) at a reference
 /// impact speed v: `simulation.impact-speed` if given, else the largest of the initial speeds (wall
 /// speeds included), sqrt(2 |g| H) over the particles' height range H, and 0.1 m/s.
-fn shortest_contact(
-    materials: &[Material],
-    table: &PairTable,
-    p: &Particles,
-    walls: &[Wall],
-    gravity: V3,
-    impact_speed: Option<f64>,
-) -> ContactTime {
+fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, walls: &[Wall], gravity: V3, impact_speed: Option<f64>) -> ContactTime {
     let nm = materials.len();
     let mut smallest: Vec<Option<(f64, f64)>> = vec![None; nm]; // (mass, radius) of the smallest particle
     for i in 0..p.len() {
@@ -786,10 +792,7 @@ fn shortest_contact(
     }
     let v_ref = impact_speed.unwrap_or_else(|| {
         let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
-            + walls
-                .iter()
-                .map(|w| w.motion.velocity.norm() + w.motion.amplitude * std::f64::consts::TAU * w.motion.frequency)
-                .fold(0.0, f64::max);
+            + walls.iter().map(|w| w.motion.velocity.norm() + w.motion.amplitude * std::f64::consts::TAU * w.motion.frequency).fold(0.0, f64::max);
         let g = gravity.norm();
         let h = if g > 0.0 {
             let gd = gravity / g;
@@ -807,7 +810,11 @@ fn shortest_contact(
             NormalLaw::Hooke => {
                 let w0 = (pp.k_n / mu).sqrt();
                 let z = hooke_damping_ratio(pp.restitution);
-                if z < 1.0 { std::f64::consts::PI / (w0 * (1.0 - z * z).sqrt()) } else { std::f64::consts::PI / w0 }
+                if z < 1.0 {
+                    std::f64::consts::PI / (w0 * (1.0 - z * z).sqrt())
+                } else {
+                    std::f64::consts::PI / w0
+                }
             }
             NormalLaw::Hertz => {
                 let e_star = 0.75 * pp.k_n;

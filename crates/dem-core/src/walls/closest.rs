@@ -181,12 +181,9 @@ mod tests {
         let (a, e1, e2) = frame(V3::new(0.3, 0.4, 1.0));
         // disk with a hole
         let (r, hole) = (1.0, 0.4);
-        check(
-            "disk",
-            &|x| disk(x, &o, &a, r, hole),
-            &|s, t| o + (e1 * (ang(t)).cos() + e2 * (ang(t)).sin()) * (hole + (r - hole) * s),
-            &|c| ((c - o).dot(&a)).abs() < 1e-12 && (hole - 1e-12..=r + 1e-12).contains(&(c - o).norm()),
-        );
+        check("disk", &|x| disk(x, &o, &a, r, hole), &|s, t| o + (e1 * (ang(t)).cos() + e2 * (ang(t)).sin()) * (hole + (r - hole) * s), &|c| {
+            ((c - o).dot(&a)).abs() < 1e-12 && (hole - 1e-12..=r + 1e-12).contains(&(c - o).norm())
+        });
         // finite tapered cylinder
         let (r, l, taper) = (0.8, 1.5, 0.6);
         check(
@@ -213,12 +210,9 @@ mod tests {
         );
         // triangle and rectangle
         let (v1, v2) = (V3::new(1.0, 0.2, -0.3), V3::new(-0.4, 0.9, 0.5));
-        check(
-            "triangle",
-            &|x| triangle(x, &o, &v1, &v2),
-            &|s, t| o + v1 * (s * (1.0 - t)) + v2 * (s * t),
-            &|c| ((c - o).dot(&v1.cross(&v2))).abs() < 1e-12,
-        );
+        check("triangle", &|x| triangle(x, &o, &v1, &v2), &|s, t| o + v1 * (s * (1.0 - t)) + v2 * (s * t), &|c| {
+            ((c - o).dot(&v1.cross(&v2))).abs() < 1e-12
+        });
         check("rectangle", &|x| rectangle(x, &o, &v1, &v2), &|s, t| o + v1 * s + v2 * t, &|c| ((c - o).dot(&v1.cross(&v2))).abs() < 1e-12);
         // infinite cylinder, within |h| <= 2 of the origin (the samples' range)
         check(

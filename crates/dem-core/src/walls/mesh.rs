@@ -79,8 +79,7 @@ fn parse_obj(text: &str) -> Result<(Vec<V3>, Vec<[u32; 3]>), String> {
         let mut w = line.split_whitespace();
         match w.next() {
             Some("v") => {
-                let v: Vec<f64> =
-                    w.take(3).map(|s| s.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("line {}: {e}", ln + 1))?;
+                let v: Vec<f64> = w.take(3).map(|s| s.parse::<f64>()).collect::<Result<_, _>>().map_err(|e| format!("line {}: {e}", ln + 1))?;
                 if v.len() != 3 || !v.iter().all(|c| c.is_finite()) {
                     return Err(format!("line {}: a vertex needs three finite coordinates", ln + 1));
                 }

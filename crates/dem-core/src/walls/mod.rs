@@ -8,8 +8,8 @@
 mod closest;
 pub mod mesh;
 
-pub use closest::perpendicular;
 use crate::state::V3;
+pub use closest::perpendicular;
 
 /// Wall shapes (`docs/physics.md`), each in the frame of the wall's origin and unit `orient`.
 /// All are two-sided surfaces: a particle is pushed away from whichever side its centre is on.
@@ -324,4 +324,3 @@ mod tests {
         assert!(w.closest(&V3::new(0.0, 0.0, 2.0), 0.0, 0.5).is_none());
     }
 }
-
