@@ -164,3 +164,65 @@ fn closed_stdout_is_not_a_panic() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+const HARD: &str = r#"[simulation]
+integrator = "hard"
+duration = 0.01
+
+[[material]]
+name = "glass"
+density = 2500.0
+restitution = 0.9
+
+[[particles]]
+material = "glass"
+radius = 0.5e-3
+positions = [[0.0, 0.0, 0.001], [0.0, 0.0, 0.0019]]
+
+[[wall]]
+type = "plane"
+"#;
+
+#[test]
+fn hard_spheres_overlapping_at_the_start_are_named() {
+    rejects("hard-overlap", HARD, &["hard-overlap.toml:10:1", "particles 0 and 1", "separate-overlaps = true"]);
+    // a ball sunk into the floor
+    let sunk = HARD.replace("[0.0, 0.0, 0.0019]", "[0.0, 0.0, 0.0003]");
+    rejects("hard-wall-overlap", &sunk, &["particle 1", "wall `wall[0]`", "separate-overlaps"]);
+}
+
+#[test]
+fn separate_overlaps_pushes_hard_spheres_apart() {
+    let text = HARD.replace("duration = 0.01", "duration = 0.01\nseparate-overlaps = true");
+    let dir = scratch("hard-separate");
+    let path = dir.join("sep.toml");
+    std::fs::write(&path, &text).unwrap();
+    let (code, out, err) = cli(&["check", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let s = dem_core::Scene::parse(&text, "sep.toml", &[]).expect("valid after separation");
+    let d = (s.particles.pos[0] - s.particles.pos[1]).norm();
+    assert!(d >= 1e-3, "centres {d} apart, diameter 1e-3");
+    assert!(s.particles.pos.iter().all(|x| x[2] >= 0.5e-3), "above the floor: {:?}", s.particles.pos);
+}
+
+#[test]
+fn hard_sphere_keys_are_checked() {
+    let base = HARD.replace("[0.0, 0.0, 0.0019]", "[0.0, 0.0, 0.003]");
+    rejects(
+        "hard-et",
+        &base.replace("restitution = 0.9", "restitution = 0.9\ntangential-restitution = 1.5"),
+        &["material[0].tangential-restitution", "[-1, 1]"],
+    );
+    rejects("hard-collapse", &base.replace("duration = 0.01", "duration = 0.01\ncollapse-speed = -1.0"), &["simulation.collapse-speed", ">= 0"]);
+    rejects(
+        "soft-collapse",
+        &GOOD.replace("duration = 0.001", "duration = 0.001\ncollapse-speed = 0.01"),
+        &["simulation.collapse-speed", "integrator = \"hard\""],
+    );
+    rejects(
+        "hard-random-velocity",
+        &base.replace("positions = [", "random-velocity = { speed = 1.0 }\nvelocities = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\npositions = ["),
+        &["particles[0].random-velocity", "not both"],
+    );
+    rejects("hybrid-not-yet", &base.replace("\"hard\"", "\"hybrid\""), &["simulation.integrator", "issue 9"]);
+}

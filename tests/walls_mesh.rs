@@ -70,6 +70,7 @@ fn closest_points_match_the_triangles() {
                 color: [0.5; 3],
                 transparency: 0.0,
                 restitution: None,
+                tangential_restitution: None,
             }
         })
         .collect();

@@ -107,13 +107,26 @@ fn print_check(s: &Scene) {
         out!("  {:<14} {:<17} origin {:?} {}{mode}", w.name, w.geometry.type_name(), w.origin.as_slice(), params.join(", "));
     }
     out!("contact model    {}", sim.kernel_name());
-    out!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
-    out!(
-        "dt               {:.4e} s ({}; {:.1} steps per contact)",
-        s.dt,
-        if s.dt_auto { format!("auto, {} of t_c", s.dt_fraction) } else { "fixed".into() },
-        s.contact_time.t_c / s.dt
-    );
+    if sim.is_hard() {
+        out!(
+            "dt               {:.4e} s ({})",
+            s.dt,
+            if s.dt_auto { "auto: a tenth of the smallest radius at the fastest expected speed" } else { "fixed" }
+        );
+        out!(
+            "collapse rule    impacts slower than {:.3e} m/s are elastic; at most {} impacts per step",
+            s.hard.collapse_speed,
+            s.hard.max_collisions_per_step
+        );
+    } else {
+        out!("contact duration {:.4e} s (shortest: {})", s.contact_time.t_c, s.contact_time.pair);
+        out!(
+            "dt               {:.4e} s ({}; {:.1} steps per contact)",
+            s.dt,
+            if s.dt_auto { format!("auto, {} of t_c", s.dt_fraction) } else { "fixed".into() },
+            s.contact_time.t_c / s.dt
+        );
+    }
     out!("steps            {steps} over {} s", s.duration);
     out!("frames           {}", (s.duration / s.output.interval).floor() as u64 + 1);
     out!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
@@ -220,14 +233,33 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         );
         let t = &sim.times;
         let us = |x: f64| x * 1e6 / ps;
-        out!(
-            "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
-            us(t.drift),
-            us(t.neighbor),
-            sim.neighbor_builds(),
-            us(t.pairs),
-            us(t.particles)
-        );
+        if let Some(h) = sim.hard_counts() {
+            out!(
+                "  impacts: {} pair, {} wall ({:.3e} per s of run time), {} made elastic by the collapse rule, {} neighbour builds ({} mid-step)",
+                h.pair,
+                h.wall,
+                (h.pair + h.wall) as f64 / stepping.as_secs_f64().max(1e-12),
+                h.collapsed,
+                sim.neighbor_builds(),
+                h.resyncs
+            );
+            out!(
+                "  per particle-step: speed bound + neighbour {:.4} us, prediction {:.4} us, impacts {:.4} us, drift {:.4} us",
+                us(t.neighbor),
+                us(t.pairs),
+                us(t.particles),
+                us(t.drift)
+            );
+        } else {
+            out!(
+                "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
+                us(t.drift),
+                us(t.neighbor),
+                sim.neighbor_builds(),
+                us(t.pairs),
+                us(t.particles)
+            );
+        }
     }
     ExitCode::SUCCESS
 }

@@ -45,6 +45,10 @@ pub struct Observables {
     pub max_overlap: f64,
     /// Number of particles.
     pub particles: u64,
+    /// Hard spheres: impacts so far (pairs and walls).
+    pub collisions: u64,
+    /// Hard spheres: impacts so far made elastic by the collapse rule.
+    pub collapsed: u64,
 }
 
 impl Observables {
@@ -63,6 +67,10 @@ impl Simulation {
             o.kinetic += 0.5 * p.mass[i] * p.vel[i].norm_squared();
             o.rotational += 0.5 * p.inertia[i] * p.omega[i].norm_squared();
             o.potential -= p.mass[i] * self.gravity.dot(&p.pos[i]);
+        }
+        if let Some(h) = self.hard_counts() {
+            o.collisions = h.pair + h.wall;
+            o.collapsed = h.collapsed;
         }
         for c in self.contacts() {
             o.contacts += 1;

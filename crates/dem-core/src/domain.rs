@@ -52,7 +52,10 @@ impl Domain {
             return d;
         }
         for k in 0..3 {
-            d[k] -= self.len[k] * (d[k] * self.inv[k]).round();
+            // round() is a library call on baseline x86-64; most pairs need no image shift
+            if (d[k] * self.inv[k]).abs() > 0.5 {
+                d[k] -= self.len[k] * (d[k] * self.inv[k]).round();
+            }
         }
         d
     }

@@ -1,7 +1,8 @@
 //! dem-core: the soft-sphere discrete element engine of PKDGRAV's method (Schwartz, Richardson &
-//! Michel 2012), as fixed in `docs/physics.md`.
+//! Michel 2012), and its hard-sphere integrator (Richardson et al. 2011, [`hard`]), as fixed in
+//! `docs/physics.md`.
 //!
-//! A step, in five lines:
+//! A soft-sphere step, in five lines:
 //! 1. half kick and drift (leapfrog, [`integrate::ss`]);
 //! 2. rebuild the neighbour list only if a particle moved more than skin/2 ([`neighbor`]);
 //! 3. pair and wall contact forces through one kernel monomorphised for the scene's laws ([`contact`]);
@@ -12,6 +13,7 @@
 pub mod contact;
 pub mod diag;
 pub mod domain;
+pub mod hard;
 pub mod integrate;
 pub mod material;
 pub mod neighbor;

@@ -5,7 +5,8 @@
 //!   k = 2 k_a k_b / (k_a + k_b).
 //! - Hertz: E* = 1 / ((1 - nu_a^2)/E_a + (1 - nu_b^2)/E_b), G* = 1 / ((2 - nu_a)/G_a + (2 - nu_b)/G_b),
 //!   G = E / (2 (1 + nu)) (Johnson, Contact Mechanics, 1985; Mindlin 1949).
-//! - Restitution, tangential damping fraction and the friction coefficients: arithmetic mean.
+//! - Restitution (normal and tangential), tangential damping fraction and the friction
+//!   coefficients: arithmetic mean.
 
 use crate::contact::hertz_damping_alpha;
 
@@ -46,6 +47,8 @@ pub struct Material {
     pub poisson: f64,
     /// Normal coefficient of restitution eps_N in [0, 1].
     pub restitution: f64,
+    /// Tangential restitution eps_t of the hard-sphere integrator, in [-1, 1] (1: smooth, -1: perfectly rough).
+    pub tangential_restitution: f64,
     /// Tangential damping C_T as a fraction of C_N.
     pub tangential_damping: f64,
     /// Static friction coefficient mu_s.
@@ -73,8 +76,10 @@ pub struct PairParams {
     pub mu_r: f64,
     /// Twisting friction mu_t.
     pub mu_t: f64,
-    /// Requested restitution (kept for diagnostics).
+    /// Requested restitution (kept for diagnostics; the hard-sphere eps_n).
     pub restitution: f64,
+    /// Hard-sphere tangential restitution eps_t.
+    pub eps_t: f64,
 }
 
 /// Optional per-pair overrides (`[[pair]]` in the scene).
@@ -86,6 +91,8 @@ pub struct PairOverride {
     pub b: usize,
     /// Restitution override.
     pub restitution: Option<f64>,
+    /// Tangential restitution (hard spheres).
+    pub tangential_restitution: Option<f64>,
     /// Friction override.
     pub friction: Option<f64>,
     /// Rolling friction override.
@@ -121,17 +128,25 @@ impl PairTable {
         for (a, ma) in materials.iter().enumerate() {
             for (b, mb) in materials.iter().enumerate() {
                 let mut e = 0.5 * (ma.restitution + mb.restitution);
+                let mut eps_t = 0.5 * (ma.tangential_restitution + mb.tangential_restitution);
                 let mut mu_s = 0.5 * (ma.friction + mb.friction);
                 let mut mu_r = 0.5 * (ma.rolling_friction + mb.rolling_friction);
                 let mut mu_t = 0.5 * (ma.twisting_friction + mb.twisting_friction);
                 for o in overrides.iter().filter(|o| (o.a, o.b) == (a, b) || (o.a, o.b) == (b, a)) {
                     e = o.restitution.unwrap_or(e);
+                    eps_t = o.tangential_restitution.unwrap_or(eps_t);
                     mu_s = o.friction.unwrap_or(mu_s);
                     mu_r = o.rolling_friction.unwrap_or(mu_r);
                     mu_t = o.twisting_friction.unwrap_or(mu_t);
                 }
                 let ct_frac = 0.5 * (ma.tangential_damping + mb.tangential_damping);
-                let series = |x: f64, y: f64| if x + y > 0.0 { 2.0 * x * y / (x + y) } else { 0.0 };
+                let series = |x: f64, y: f64| {
+                    if x + y > 0.0 {
+                        2.0 * x * y / (x + y)
+                    } else {
+                        0.0
+                    }
+                };
                 let p = match ma.normal {
                     NormalLaw::Hooke => {
                         let k_n = series(ma.stiffness, mb.stiffness);
@@ -144,6 +159,7 @@ impl PairTable {
                             mu_r,
                             mu_t,
                             restitution: e,
+                            eps_t,
                         }
                     }
                     NormalLaw::Hertz => {
@@ -151,7 +167,17 @@ impl PairTable {
                         let g = |m: &Material| m.young / (2.0 * (1.0 + m.poisson));
                         let g_star = 1.0 / ((2.0 - ma.poisson) / g(ma) + (2.0 - mb.poisson) / g(mb));
                         let k_n = 4.0 / 3.0 * e_star;
-                        PairParams { k_n, k_t: 8.0 * g_star, damp_n: hertz_damping_alpha(e) * k_n.sqrt(), ct_frac, mu_s, mu_r, mu_t, restitution: e }
+                        PairParams {
+                            k_n,
+                            k_t: 8.0 * g_star,
+                            damp_n: hertz_damping_alpha(e) * k_n.sqrt(),
+                            ct_frac,
+                            mu_s,
+                            mu_r,
+                            mu_t,
+                            restitution: e,
+                            eps_t,
+                        }
                     }
                 };
                 params[a * n + b] = p;
@@ -168,6 +194,9 @@ impl PairTable {
         for w in walls {
             for a in 0..n {
                 let mut p = *self.get(a as u32, w.material.unwrap_or(a as u32));
+                if let Some(et) = w.tangential_restitution {
+                    p.eps_t = et;
+                }
                 if let Some(e) = w.restitution.filter(|&e| e > 0.0) {
                     p.restitution = e;
                     p.damp_n = match materials[a].normal {

@@ -3,9 +3,11 @@
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::diag::StageTimes;
 use crate::domain::Domain;
+use crate::hard::{HardCounts, HardState, World};
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
+use crate::scene::Integrator;
 use crate::scene::{DampingVelocity, Scene};
 use crate::state::{Particles, V3};
 use crate::walls::{rotate, Wall, WallMode};
@@ -24,17 +26,31 @@ pub enum StepError {
         /// Time, s.
         time: f64,
     },
+    /// The hard-sphere collapse guard: too many impacts in one step.
+    #[error("more than {cap} impacts in step {step} (t = {time:.6e} s), the last between particle {id} and {partner}: inelastic collapse or a jammed packing; raise `simulation.collapse-speed` (impacts slower than it are elastic), use the soft-sphere integrator for dense packings, or raise `simulation.max-collisions-per-step`")]
+    TooManyCollisions {
+        /// Step.
+        step: u64,
+        /// Time, s.
+        time: f64,
+        /// The cap.
+        cap: u64,
+        /// Particle id.
+        id: u64,
+        /// The other party.
+        partner: String,
+    },
 }
 
 /// A particle stuck to a wall: its position in the wall's frame.
 #[derive(Clone, Copy, Debug)]
-struct Stuck {
-    wall: usize,
+pub(crate) struct Stuck {
+    pub(crate) wall: usize,
     /// Offset from the wall origin, rotated back to the wall's angle zero.
-    local: V3,
+    pub(crate) local: V3,
 }
 
-/// A running soft-sphere simulation.
+/// A running simulation (soft-sphere, or hard-sphere when the scene says `integrator = "hard"`).
 pub struct Simulation {
     /// Particle state.
     pub particles: Particles,
@@ -72,6 +88,8 @@ pub struct Simulation {
     stuck_list: Vec<usize>,
     /// Worker pool for callers outside any rayon pool (tests, Python), built on first use.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// The hard-sphere integrator's state (`None` for soft-sphere runs).
+    hard: Option<Box<HardState>>,
 }
 
 impl Simulation {
@@ -102,22 +120,39 @@ impl Simulation {
             stuck: vec![None; n],
             stuck_list: vec![],
             pool: None,
+            hard: (scene.integrator == Integrator::Hard).then(|| Box::new(HardState::new(scene.hard, scene.skin, n))),
         }
     }
 
     /// The contact law combination in use.
     pub fn kernel_name(&self) -> String {
+        if self.hard.is_some() {
+            return "hard spheres (eps_n, eps_t impulses; exact parabolas between impacts)".into();
+        }
         self.kernel.describe()
     }
 
     /// Bytes of contact history per contact.
     pub fn history_bytes(&self) -> usize {
+        if self.hard.is_some() {
+            return 0;
+        }
         self.kernel.history_bytes()
     }
 
     /// Neighbour-list builds so far.
     pub fn neighbor_builds(&self) -> u64 {
-        self.nl.builds
+        self.hard.as_ref().map_or(self.nl.builds, |h| h.builds())
+    }
+
+    /// Impact counters of a hard-sphere run (`None` for soft spheres).
+    pub fn hard_counts(&self) -> Option<HardCounts> {
+        self.hard.as_ref().map(|h| h.counts)
+    }
+
+    /// True for a hard-sphere run.
+    pub fn is_hard(&self) -> bool {
+        self.hard.is_some()
     }
 
     fn update_neighbors(&mut self, max_disp2: f64) {
@@ -215,6 +250,9 @@ impl Simulation {
     }
 
     fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
+        if self.hard.is_some() {
+            return self.hard_steps(n);
+        }
         if !self.forces_ready {
             self.vel_pred.clone_from(&self.particles.vel);
             self.omega_pred.clone_from(&self.particles.omega);
@@ -253,6 +291,34 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    fn hard_steps(&mut self, n: u64) -> Result<(), StepError> {
+        let Some(mut h) = self.hard.take() else {
+            return Ok(());
+        };
+        let mut res = Ok(());
+        for _ in 0..n {
+            let (a, b) = (self.step_count as f64 * self.dt, (self.step_count + 1) as f64 * self.dt);
+            let mut w = World {
+                p: &mut self.particles,
+                walls: &self.walls,
+                domain: &self.domain,
+                table: &self.table,
+                gravity: self.gravity,
+                frozen: &mut self.frozen,
+                stuck: &mut self.stuck,
+                stuck_list: &mut self.stuck_list,
+            };
+            res = h.step(&mut w, a, b, self.step_count, &mut self.times);
+            if res.is_err() {
+                break;
+            }
+            self.step_count += 1;
+            self.time = b;
+        }
+        self.hard = Some(h);
+        res
     }
 
     /// Sticks or removes the particles touching sticking or destroying walls at time `t` (their
@@ -308,8 +374,11 @@ impl Simulation {
         disp2
     }
 
-    /// Every current contact, with overlap, force on p and elastic energy.
+    /// Every current contact, with overlap, force on p and elastic energy (none for hard spheres).
     pub fn contacts(&self) -> Vec<ContactRecord> {
+        if self.hard.is_some() {
+            return vec![];
+        }
         if self.nl.start.len() != self.particles.len() + 1 {
             let mut nl = NeighborList::new(self.nl.skin);
             nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time, &self.particles.removed);

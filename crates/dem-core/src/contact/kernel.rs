@@ -499,7 +499,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let j = ctx.nl.nbr[e] as usize;
                 if let Some(g) = Laws::<N, T, R, W>::pair_geom(&diag, i, j) {
                     let mut h = self.pair_hist.get(e).copied().unwrap_or_default();
-                    let Some(o) = self.laws.pair(&diag, i, j, g, &mut h, true) else { continue };
+                    let Some(o) = self.laws.pair(&diag, i, j, g, &mut h, true) else {
+                        continue;
+                    };
                     v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
                 }
             }

@@ -98,11 +98,17 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                 }
                 let c = cell_of(&pos[i]);
                 for &dz in offsets(2) {
-                    let Some(z) = shift(c[2], dz, dims[2], domain.periodic[2]) else { continue };
+                    let Some(z) = shift(c[2], dz, dims[2], domain.periodic[2]) else {
+                        continue;
+                    };
                     for &dy in offsets(1) {
-                        let Some(y) = shift(c[1], dy, dims[1], domain.periodic[1]) else { continue };
+                        let Some(y) = shift(c[1], dy, dims[1], domain.periodic[1]) else {
+                            continue;
+                        };
                         for &dx in offsets(0) {
-                            let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else { continue };
+                            let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else {
+                                continue;
+                            };
                             let f = flat([x, y, z]);
                             for &j in &sorted[cstart[f] as usize..cstart[f + 1] as usize] {
                                 if j as usize <= i || skipped(j as usize) {

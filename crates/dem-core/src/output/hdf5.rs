@@ -41,7 +41,7 @@ pub struct H5mdWriter {
     observables: Vec<(&'static str, Series)>,
 }
 
-const OBSERVABLES: [(&str, &str); 7] = [
+const OBSERVABLES: [(&str, &str); 9] = [
     ("kinetic_energy", "J"),
     ("rotational_energy", "J"),
     ("potential_energy", "J"),
@@ -49,6 +49,9 @@ const OBSERVABLES: [(&str, &str); 7] = [
     ("contact_count", ""),
     ("max_overlap", "m"),
     ("particle_count", ""),
+    // hard spheres: cumulative impact counts (per frame: their differences); zero for soft spheres
+    ("collision_count", ""),
+    ("collapse_count", ""),
 ];
 
 fn vstr(s: &str) -> VarLenUnicode {
@@ -121,6 +124,9 @@ impl H5mdWriter {
         let params = file.create_group("parameters").map_err(err)?;
         params.new_attr::<VarLenUnicode>().shape(()).create("scene").map_err(err)?.write_scalar(&vstr(scene_text)).map_err(err)?;
         params.new_attr::<f64>().shape(()).create("dt").map_err(err)?.write_scalar(&sim.dt).map_err(err)?;
+        params.new_attr_builder().with_data(sim.gravity.as_slice()).create("gravity").map_err(err)?;
+        let integrator = if sim.is_hard() { "hard" } else { "soft" };
+        params.new_attr::<VarLenUnicode>().shape(()).create("integrator").map_err(err)?.write_scalar(&vstr(integrator)).map_err(err)?;
         // walls: one group each with type, frame, motion, drawing attributes and shape parameters
         let walls = params.create_group("walls").map_err(err)?;
         for (k, w) in sim.walls.iter().enumerate() {
@@ -169,7 +175,17 @@ impl H5mdWriter {
         self.removed.value.resize((k + 1, n)).map_err(err)?;
         self.removed.value.write_slice(&flags, s![k..k + 1, ..]).map_err(err)?;
         append(&self.removed, k, sim.step_count, sim.time).map_err(err)?;
-        let values = [o.kinetic, o.rotational, o.potential, o.elastic, o.contacts as f64, o.max_overlap, o.particles as f64];
+        let values = [
+            o.kinetic,
+            o.rotational,
+            o.potential,
+            o.elastic,
+            o.contacts as f64,
+            o.max_overlap,
+            o.particles as f64,
+            o.collisions as f64,
+            o.collapsed as f64,
+        ];
         for ((_, series), v) in self.observables.iter().zip(values) {
             series.value.resize(k + 1).map_err(err)?;
             series.value.write_slice(&[v], s![k..k + 1]).map_err(err)?;

@@ -27,6 +27,15 @@ pub enum DampingVelocity {
     HalfStep,
 }
 
+/// The time integrator of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Soft spheres: spring-dashpot contacts, leapfrog.
+    Soft,
+    /// Hard spheres: instantaneous impacts predicted within each step.
+    Hard,
+}
+
 /// Output formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -91,6 +100,10 @@ pub struct Scene {
     pub particles: Particles,
     /// Walls.
     pub walls: Vec<Wall>,
+    /// The integrator.
+    pub integrator: Integrator,
+    /// Hard-sphere settings (collapse rule, impact cap).
+    pub hard: crate::hard::HardConfig,
     /// Whether any pair has friction, rolling or twisting resistance (picks the kernel).
     pub uses_friction: bool,
     /// Rolling friction in use.

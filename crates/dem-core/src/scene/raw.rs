@@ -33,6 +33,9 @@ pub struct RawSimulation {
     pub damping_velocity: Option<String>,
     pub overlap_tolerance: Option<f64>,
     pub impact_speed: Option<f64>,
+    pub collapse_speed: Option<f64>,
+    pub max_collisions_per_step: Option<u64>,
+    pub separate_overlaps: Option<bool>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -61,6 +64,7 @@ pub struct RawMaterial {
     pub young_modulus: Option<f64>,
     pub poisson_ratio: Option<f64>,
     pub restitution: f64,
+    pub tangential_restitution: Option<f64>,
     pub tangential_damping: Option<f64>,
     pub friction: Option<f64>,
     pub rolling_friction: Option<f64>,
@@ -78,6 +82,13 @@ pub struct RawParticles {
     pub velocities: Option<Vec<[f64; 3]>>,
     pub angular_velocities: Option<Vec<[f64; 3]>>,
     pub velocity: Option<[f64; 3]>,
+    pub random_velocity: Option<RawRandomVelocity>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawRandomVelocity {
+    pub speed: f64,
 }
 
 #[derive(Deserialize, Debug)]
@@ -135,6 +146,7 @@ pub struct RawWall {
     pub file: Option<String>,
     pub scale: Option<f64>,
     pub restitution: Option<f64>,
+    pub tangential_restitution: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -142,6 +154,7 @@ pub struct RawWall {
 pub struct RawPair {
     pub materials: [String; 2],
     pub restitution: Option<f64>,
+    pub tangential_restitution: Option<f64>,
     pub friction: Option<f64>,
     pub rolling_friction: Option<f64>,
     pub twisting_friction: Option<f64>,

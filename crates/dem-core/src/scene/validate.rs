@@ -2,8 +2,9 @@
 //! `dem-cli check` lists every problem.
 
 use super::raw::*;
-use super::{ContactTime, DampingVelocity, Format, OutputConfig, Scene, SceneError, SceneErrors, Spans};
+use super::{ContactTime, DampingVelocity, Format, Integrator, OutputConfig, Scene, SceneError, SceneErrors, Spans};
 use crate::domain::Domain;
+use crate::hard::HardConfig;
 use crate::material::{hooke_damping_ratio, Material, NormalLaw, Overflow, PairOverride, PairTable};
 use crate::neighbor::build_half_list;
 use crate::rng::Rng;
@@ -81,13 +82,19 @@ pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
 
 fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let s = &raw.simulation;
-    match s.integrator.as_deref().unwrap_or("soft") {
-        "soft" => {}
-        "hard" | "hybrid" => {
-            c.bad("simulation.integrator", "the hard-sphere and hybrid integrators are not built yet (issues 4 and 9); valid now: \"soft\"")
+    let integrator = match s.integrator.as_deref().unwrap_or("soft") {
+        "soft" => Integrator::Soft,
+        "hard" => Integrator::Hard,
+        "hybrid" => {
+            c.bad("simulation.integrator", "the hybrid integrator is not built yet (issue 9); valid now: \"soft\", \"hard\"");
+            Integrator::Soft
         }
-        other => c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\"")),
-    }
+        other => {
+            c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\" (default), \"hard\""));
+            Integrator::Soft
+        }
+    };
+    let hard = integrator == Integrator::Hard;
     c.check(s.duration.is_finite() && s.duration > 0.0, "simulation.duration", "must be a positive number of simulated seconds");
     let gravity = c.finite3(&s.gravity.unwrap_or([0.0; 3]), "simulation.gravity");
     let dt_fraction = s.dt_fraction.unwrap_or(DEFAULT_DT_FRACTION);
@@ -125,7 +132,22 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     if let Some(v) = s.impact_speed {
         c.check(v.is_finite() && v > 0.0, "simulation.impact-speed", "must be a positive speed in m/s (it sets the Hertz contact duration)");
     }
-    let overlap_tol = s.overlap_tolerance.unwrap_or(0.01);
+    // hard spheres may touch but not overlap (beyond round-off)
+    let overlap_tol = s.overlap_tolerance.unwrap_or(if hard { 1e-9 } else { 0.01 });
+    let separate = s.separate_overlaps.unwrap_or(false);
+    if let Some(v) = s.collapse_speed {
+        c.check(v.is_finite() && v >= 0.0, "simulation.collapse-speed", "must be >= 0 (m/s): impacts slower than it are elastic");
+    }
+    if let Some(k) = s.max_collisions_per_step {
+        c.check(k > 0, "simulation.max-collisions-per-step", "must be at least 1");
+    }
+    if !hard {
+        for (v, k) in [(s.collapse_speed.is_some(), "collapse-speed"), (s.max_collisions_per_step.is_some(), "max-collisions-per-step")] {
+            if v {
+                c.bad(format!("simulation.{k}"), "applies to `integrator = \"hard\"` only");
+            }
+        }
+    }
     c.check(overlap_tol >= 0.0, "simulation.overlap-tolerance", "must be >= 0 (a fraction of the smaller radius)");
 
     // materials
@@ -153,7 +175,8 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 match m.stiffness {
                     Some(k) if k.is_finite() && k > 0.0 => stiffness = k,
                     Some(_) => c.bad(key("stiffness"), "must be a positive spring constant k_N in N/m"),
-                    None => c.bad(key("name"), "a \"hooke\" material needs `stiffness` (k_N, N/m)"),
+                    None if !hard => c.bad(key("name"), "a \"hooke\" material needs `stiffness` (k_N, N/m)"),
+                    None => {}
                 }
                 kt = m.tangential_stiffness.unwrap_or(2.0 / 7.0 * stiffness);
                 c.check(kt.is_finite() && kt >= 0.0, key("tangential-stiffness"), "must be >= 0 (N/m)");
@@ -165,7 +188,8 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 match m.young_modulus {
                     Some(e) if e.is_finite() && e > 0.0 => young = e,
                     Some(_) => c.bad(key("young-modulus"), "must be a positive Young's modulus in Pa"),
-                    None => c.bad(key("name"), "a \"hertz\" material needs `young-modulus` (Pa) and `poisson-ratio`"),
+                    None if !hard => c.bad(key("name"), "a \"hertz\" material needs `young-modulus` (Pa) and `poisson-ratio`"),
+                    None => {}
                 }
                 poisson = m.poisson_ratio.unwrap_or(0.25);
                 c.check(poisson > -1.0 && poisson <= 0.5, key("poisson-ratio"), "must be in (-1, 0.5]");
@@ -175,7 +199,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             }
         }
         let e = m.restitution;
-        let e_lo = if normal == NormalLaw::Hertz { 1e-3 } else { 0.0 };
+        let e_lo = if normal == NormalLaw::Hertz && !hard { 1e-3 } else { 0.0 };
         c.check(e.is_finite() && e >= e_lo && e <= 1.0, key("restitution"), format!("must be in [{e_lo}, 1] (1 is elastic)"));
         let nonneg = |c: &mut Ctx, v: Option<f64>, f: &str| -> f64 {
             let x = v.unwrap_or(0.0);
@@ -183,6 +207,12 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             x
         };
         let tangential_damping = nonneg(c, m.tangential_damping, "tangential-damping");
+        let tangential_restitution = m.tangential_restitution.unwrap_or(1.0);
+        c.check(
+            (-1.0..=1.0).contains(&tangential_restitution),
+            key("tangential-restitution"),
+            "must be in [-1, 1] (1: smooth, 0: sticking contact points, -1: perfectly rough)",
+        );
         let friction = nonneg(c, m.friction, "friction");
         let rolling_friction = nonneg(c, m.rolling_friction, "rolling-friction");
         let twisting_friction = nonneg(c, m.twisting_friction, "twisting-friction");
@@ -195,6 +225,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             young,
             poisson,
             restitution: e,
+            tangential_restitution,
             tangential_damping,
             friction,
             rolling_friction,
@@ -227,6 +258,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         if let Some(e) = p.restitution {
             c.check((0.0..=1.0).contains(&e), format!("pair[{k}].restitution"), "must be in [0, 1]");
         }
+        if let Some(e) = p.tangential_restitution {
+            c.check((-1.0..=1.0).contains(&e), format!("pair[{k}].tangential-restitution"), "must be in [-1, 1]");
+        }
         for (v, f) in [(p.friction, "friction"), (p.rolling_friction, "rolling-friction"), (p.twisting_friction, "twisting-friction")] {
             if let Some(x) = v {
                 c.check(x.is_finite() && x >= 0.0, format!("pair[{k}].{f}"), "must be >= 0");
@@ -237,6 +271,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 a: a as usize,
                 b: b as usize,
                 restitution: p.restitution,
+                tangential_restitution: p.tangential_restitution,
                 friction: p.friction,
                 rolling_friction: p.rolling_friction,
                 twisting_friction: p.twisting_friction,
@@ -262,10 +297,20 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let mut block_of: Vec<usize> = Vec::new();
     for (b, p) in raw.particles.iter().enumerate() {
         let key = |f: &str| format!("particles[{b}].{f}");
-        let Some(mat) = find_material(c, &p.material, key("material")) else { continue };
+        let Some(mat) = find_material(c, &p.material, key("material")) else {
+            continue;
+        };
         let density = materials[mat as usize].density;
-        let Some((rmin, rmax)) = radius_range(c, &p.radius, &key("radius")) else { continue };
-        let draw_radius = |rng: &mut Rng| if rmax > rmin { rng.range(rmin, rmax) } else { rmin };
+        let Some((rmin, rmax)) = radius_range(c, &p.radius, &key("radius")) else {
+            continue;
+        };
+        let draw_radius = |rng: &mut Rng| {
+            if rmax > rmin {
+                rng.range(rmin, rmax)
+            } else {
+                rmin
+            }
+        };
         let sources = [p.lattice.is_some(), p.positions.is_some(), p.random.is_some()].iter().filter(|&&x| x).count();
         if sources != 1 {
             c.bad(key("material"), "give exactly one of `lattice`, `positions` or `random` in each [[particles]] block");
@@ -327,7 +372,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             ) & c.check(r.count > 0 && r.count <= 50_000_000, key("random.count"), "must be 1 to 5e7");
             if ok {
                 let radii: Vec<f64> = (0..r.count).map(|_| draw_radius(&mut rng)).collect();
-                match place_random(&mut rng, lo, hi, &radii) {
+                match place_random(&mut rng, lo, hi, &radii, &particles.pos, &particles.radius) {
                     Ok(v) => {
                         pos.extend(v);
                         rad.extend(radii);
@@ -358,6 +403,21 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         if p.velocities.is_some() && p.velocity.is_some() {
             c.bad(key("velocity"), "give either `velocity` (one for all) or `velocities` (one per particle), not both");
         }
+        let mut vels = vels;
+        if let Some(rv) = &p.random_velocity {
+            if p.velocities.is_some() {
+                c.bad(
+                    key("random-velocity"),
+                    "give either `velocities` (one per particle) or `random-velocity`, not both (`velocity` may add a mean drift)",
+                );
+            } else if c.check(rv.speed.is_finite() && rv.speed >= 0.0, key("random-velocity.speed"), "must be an RMS speed >= 0 in m/s") {
+                // isotropic Maxwellian: three normal components of variance speed^2 / 3
+                let sigma = rv.speed / 3f64.sqrt();
+                for v in vels.iter_mut() {
+                    *v += V3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * sigma;
+                }
+            }
+        }
         let omegas = match &p.angular_velocities {
             Some(v) if v.len() != n => {
                 c.bad(key("angular-velocities"), format!("has {} entries but the block has {n} particles", v.len()));
@@ -382,7 +442,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let mut walls = Vec::new();
     for (w, raw_wall) in raw.wall.iter().enumerate() {
         let key = |f: &str| format!("wall[{w}].{f}");
-        let Some(geometry) = wall_geometry(c, raw_wall, w) else { continue };
+        let Some(geometry) = wall_geometry(c, raw_wall, w) else {
+            continue;
+        };
         let origin = c.finite3(&raw_wall.origin.unwrap_or([0.0; 3]), &key("origin"));
         let orient = c.finite3(&raw_wall.orient.unwrap_or([0.0, 0.0, 1.0]), &key("orient"));
         if !c.check(orient.norm() > 0.0, key("orient"), "must be a non-zero vector (it is normalised)") {
@@ -418,8 +480,12 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 "must be <= 1: (0, 1] a contact, 0 sticks particles to the wall, < 0 removes them",
             );
         }
+        if let Some(e) = raw_wall.tangential_restitution {
+            c.check((-1.0..=1.0).contains(&e), key("tangential-restitution"), "must be in [-1, 1] (1: smooth)");
+        }
         walls.push(Wall {
             restitution: raw_wall.restitution,
+            tangential_restitution: raw_wall.tangential_restitution,
             name: raw_wall.name.clone().unwrap_or_else(|| format!("wall[{w}]")),
             geometry,
             origin,
@@ -446,6 +512,33 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     }
 
     // initial overlaps
+    if separate && !particles.is_empty() {
+        if let Err(msg) = separate_overlaps(&mut particles, &domain, if hard { &walls } else { &[] }) {
+            c.bad("simulation.separate-overlaps", msg);
+        }
+    }
+    if hard && !particles.is_empty() {
+        let mut bad = Vec::new();
+        for (k, wall) in walls.iter().enumerate() {
+            for i in 0..particles.len() {
+                let r = particles.radius[i];
+                if let Some(sp) = wall.closest(&particles.pos[i], 0.0, r * (1.0 - overlap_tol)) {
+                    bad.push((i, k, r - sp.dist));
+                }
+            }
+        }
+        if let Some(&(i, k, x)) = bad.first() {
+            c.bad(
+                format!("particles[{}]", block_of[i]),
+                format!(
+                    "{} particle(s) overlap a wall at the start, first particle {i} (block {}) and wall `{}` by {x:.3e} m; hard spheres may touch but not overlap: move them, or set `simulation.separate-overlaps = true`",
+                    bad.len(),
+                    block_of[i],
+                    walls[k].name
+                ),
+            );
+        }
+    }
     if !particles.is_empty() {
         let (start, nbr) = build_half_list(&particles.pos, &particles.radius, &domain, 0.0, None);
         let mut bad = Vec::new();
@@ -463,7 +556,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             c.bad(
                 format!("particles[{}]", block_of[i]),
                 format!(
-                    "{} pair(s) of particles overlap at the start beyond the tolerance ({} of the smaller radius), first particles {i} and {j} (of blocks {} and {}) by {x:.3e} m; move them apart or raise `simulation.overlap-tolerance`",
+                    "{} pair(s) of particles overlap at the start beyond the tolerance ({} of the smaller radius), first particles {i} and {j} (of blocks {} and {}) by {x:.3e} m; move them apart, raise `simulation.overlap-tolerance`, or set `simulation.separate-overlaps = true`",
                     bad.len(),
                     overlap_tol,
                     block_of[i],
@@ -484,9 +577,14 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
 
     // contact duration and dt
     let table = PairTable::new(&materials, &overrides);
-    let contact_time = shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed);
+    let contact_time = if hard {
+        ContactTime { t_c: f64::INFINITY, pair: "none (hard spheres)".into() }
+    } else {
+        shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed)
+    };
     let safe = contact_time.t_c / MIN_STEPS_PER_CONTACT;
     let dt = match fixed_dt {
+        _ if hard => fixed_dt.unwrap_or_else(|| hard_auto_dt(&particles, &walls, gravity, s.duration)),
         Some(dt) => {
             c.check(
                 dt <= safe,
@@ -505,7 +603,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     if !dt.is_finite() {
         c.bad("simulation.dt", "no contact can happen in this scene, so \"auto\" has no contact duration to follow; give dt in seconds");
     }
-    let skin = s.skin.unwrap_or(0.4 * particles.max_radius());
+    let skin = s.skin.unwrap_or(if hard { 1.0 } else { 0.4 } * particles.max_radius());
     c.check(skin.is_finite() && skin >= 0.0, "simulation.skin", "must be >= 0 (m)");
     if !c.errors.is_empty() {
         return None;
@@ -523,6 +621,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             }
         }
     }
+    let n_particles = particles.len();
     Some(Scene {
         file: file.to_string(),
         source: text.to_string(),
@@ -542,6 +641,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         overrides,
         particles,
         walls,
+        integrator,
+        hard: HardConfig {
+            collapse_speed: s.collapse_speed.unwrap_or(gravity.norm() * dt),
+            max_collisions_per_step: s.max_collisions_per_step.unwrap_or(1000 + 100 * n_particles as u64),
+        },
         uses_friction: uses.0,
         uses_rolling: uses.1,
         uses_twisting: uses.2,
@@ -716,11 +820,12 @@ fn radius_range(c: &mut Ctx, v: &toml::Value, key: &str) -> Option<(f64, f64)> {
     }
 }
 
-/// Random sequential addition of spheres with the given radii into a box, on a hash grid.
+/// Random sequential addition of spheres with the given radii into a box, on a hash grid, around
+/// the particles already placed (`old_pos`, `old_rad`: earlier blocks).
 /// `Err(placed)` when 2000 attempts per particle were not enough, `Err(usize::MAX)` for a box
 /// of more than 1e8 cells.
-fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>, usize> {
-    let rmax = radii.iter().cloned().fold(0.0, f64::max);
+fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64], old_pos: &[V3], old_rad: &[f64]) -> Result<Vec<V3>, usize> {
+    let rmax = radii.iter().chain(old_rad).cloned().fold(0.0, f64::max);
     let h = 2.0 * rmax;
     let cells: f64 = (0..3).map(|k| ((hi[k] - lo[k]) / h).floor().max(1.0)).product();
     if !(cells <= 1e8) {
@@ -734,6 +839,21 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>,
             c[k] = (((x[k] - lo[k]) / h).floor().max(0.0) as usize).min(dims[k] - 1);
         }
         c
+    };
+    // earlier particles that reach into the box take part as obstacles, indexed after the new ones
+    let near_box = |x: &V3, r: f64| (0..3).all(|k| x[k] + r > lo[k] && x[k] - r < hi[k]);
+    let obstacles: Vec<(V3, f64)> = old_pos.iter().zip(old_rad).filter(|(x, &r)| near_box(x, r)).map(|(x, &r)| (*x, r)).collect();
+    let base = radii.len();
+    for (k, (x, _)) in obstacles.iter().enumerate() {
+        let cc = cell(x);
+        grid[(cc[2] * dims[1] + cc[1]) * dims[0] + cc[0]].push((base + k) as u32);
+    }
+    let at = |j: usize, out: &[V3]| {
+        if j < base {
+            (out[j], radii[j])
+        } else {
+            obstacles[j - base]
+        }
     };
     let mut out: Vec<V3> = Vec::with_capacity(radii.len());
     for (i, &r) in radii.iter().enumerate() {
@@ -751,8 +871,9 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64]) -> Result<Vec<V3>,
                         }
                         let f = (q[2] as usize * dims[1] + q[1] as usize) * dims[0] + q[0] as usize;
                         for &j in &grid[f] {
-                            let rr = r + radii[j as usize];
-                            if (x - out[j as usize]).norm_squared() < rr * rr {
+                            let (y, rj) = at(j as usize, &out);
+                            let rr = r + rj;
+                            if (x - y).norm_squared() < rr * rr {
                                 free = false;
                                 break 'search;
                             }
@@ -826,7 +947,9 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
         }
     };
     for a in 0..nm {
-        let Some((ma, ra)) = smallest[a] else { continue };
+        let Some((ma, ra)) = smallest[a] else {
+            continue;
+        };
         for b in a..nm {
             if let Some((mb, rb)) = smallest[b] {
                 consider(a, b, ma * mb / (ma + mb), ra * rb / (ra + rb), format!("{}-{}", materials[a].name, materials[b].name));
@@ -838,4 +961,68 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
         }
     }
     best
+}
+
+/// Hard-sphere `dt = "auto"`: the time for the fastest expected particle to cross a tenth of the
+/// smallest radius. The speed scale is the largest initial speed (walls' included) or the fall
+/// speed sqrt(2 |g| H) over the particles' height range, whichever is larger; with neither, a
+/// thousandth of the duration. Collisions are exact for any dt: it sets the neighbour-list
+/// cadence and the cost of each step's prediction, not the accuracy.
+fn hard_auto_dt(p: &Particles, walls: &[Wall], gravity: V3, duration: f64) -> f64 {
+    let r_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let v_wall = walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max);
+    let v_max = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max).max(v_wall);
+    let g = gravity.norm();
+    let h = if g > 0.0 {
+        let gd = gravity / g;
+        let (lo, hi) = p.pos.iter().map(|x| x.dot(&gd)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
+        (hi - lo).max(0.0) + 2.0 * p.max_radius()
+    } else {
+        0.0
+    };
+    let v = v_max.max((2.0 * g * h).sqrt());
+    if v > 0.0 && r_min.is_finite() {
+        (0.1 * r_min / v).min(duration)
+    } else {
+        duration / 1000.0
+    }
+}
+
+/// Pushes overlapping particles apart (and, for hard spheres, out of walls), half the overlap
+/// each per pass, until none remains; in index order, so the result is deterministic.
+fn separate_overlaps(p: &mut Particles, domain: &Domain, walls: &[Wall]) -> Result<(), String> {
+    const PASSES: usize = 1000;
+    for _ in 0..PASSES {
+        let mut moved = false;
+        let (start, nbr) = build_half_list(&p.pos, &p.radius, domain, 0.0, None);
+        for i in 0..p.len() {
+            for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
+                let j = j as usize;
+                let d = domain.delta(&p.pos[i], &p.pos[j]);
+                let dist = d.norm();
+                let sigma = p.radius[i] + p.radius[j];
+                if dist < sigma {
+                    let n = if dist > 0.0 { d / dist } else { V3::new(0.0, 0.0, 1.0) };
+                    let push = n * (0.5 * (sigma - dist) * (1.0 + 1e-6));
+                    p.pos[i] += push;
+                    p.pos[j] -= push;
+                    moved = true;
+                }
+            }
+            for w in walls {
+                let r = p.radius[i];
+                if let Some(sp) = w.closest(&p.pos[i], 0.0, r) {
+                    p.pos[i] = sp.point + sp.normal * (r * (1.0 + 1e-9));
+                    moved = true;
+                }
+            }
+        }
+        for x in p.pos.iter_mut() {
+            domain.wrap(x);
+        }
+        if !moved {
+            return Ok(());
+        }
+    }
+    Err(format!("overlaps remain after {PASSES} separation passes: the particles do not fit; lower their number or enlarge the region"))
 }

@@ -87,8 +87,12 @@ impl Geometry {
         let v = |x: &V3| vec![x[0], x[1], x[2]];
         match self {
             Geometry::Plane => vec![],
-            Geometry::Triangle { v1, v2 } | Geometry::Rectangle { v1, v2 } => vec![("vertex1", v(v1)), ("vertex2", v(v2))],
-            Geometry::Disk { radius, hole } => vec![("radius", vec![*radius]), ("hole-radius", vec![*hole])],
+            Geometry::Triangle { v1, v2 } | Geometry::Rectangle { v1, v2 } => {
+                vec![("vertex1", v(v1)), ("vertex2", v(v2))]
+            }
+            Geometry::Disk { radius, hole } => {
+                vec![("radius", vec![*radius]), ("hole-radius", vec![*hole])]
+            }
             Geometry::CylinderInfinite { radius } => vec![("radius", vec![*radius])],
             Geometry::CylinderFinite { radius, length, taper } => {
                 vec![("radius", vec![*radius]), ("length", vec![*length]), ("taper", vec![*taper])]
@@ -140,6 +144,8 @@ pub struct Wall {
     /// Restitution of contacts with this wall, overriding the materials' (`None`: theirs).
     /// 0 sticks a particle to the wall; a negative value removes it.
     pub restitution: Option<f64>,
+    /// Hard-sphere tangential restitution of contacts with this wall (`None`: the materials').
+    pub tangential_restitution: Option<f64>,
 }
 
 /// What a wall does to a particle that touches it.
@@ -314,6 +320,7 @@ mod tests {
             color: [0.5; 3],
             transparency: 0.0,
             restitution: None,
+            tangential_restitution: None,
         };
         let above = w.closest(&V3::new(3.0, -2.0, 1.25), 0.0, 0.5).unwrap();
         assert_eq!(above.point, V3::new(3.0, -2.0, 1.0));
