@@ -324,3 +324,54 @@ fn random_velocity_is_maxwellian() {
     assert!((ratio - (8.0 / (3.0 * std::f64::consts::PI)).sqrt()).abs() < 0.01, "<|v|> / v_rms = {ratio}");
     assert!(drift.norm() < 0.05 * rms, "mean velocity {drift:?}");
 }
+
+/// The seed talk's example configuration (plane, disk, finite cylinder, open shell, rectangle) with
+/// hard spheres, all elastic: energy conserved and no particle ever inside a wall.
+#[test]
+fn every_primitive_of_the_example_configuration_with_hard_spheres() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/example-configuration.toml");
+    let sets: Vec<String> = ["simulation.integrator=\"hard\"", "simulation.duration=0.6", "material.0.restitution=1.0"].map(String::from).into();
+    let sc = dem_core::Scene::load(std::path::Path::new(path), &sets).unwrap_or_else(|e| panic!("{e}"));
+    let mut s = Simulation::new(&sc);
+    let e0 = s.observe().total();
+    let steps = (0.6 / s.dt).round() as u64;
+    for _ in 0..30 {
+        s.steps(steps / 30).expect("steps");
+        let p = &s.particles;
+        for w in &s.walls {
+            for i in 0..p.len() {
+                if let Some(sp) = w.closest(&p.pos[i], s.time, p.radius[i]) {
+                    assert!(sp.dist >= p.radius[i] * (1.0 - 1e-9), "particle {i} inside {} by {:e} m", w.name, p.radius[i] - sp.dist);
+                }
+            }
+        }
+    }
+    let h = s.hard_counts().unwrap();
+    assert!(h.wall > 1000 && h.pair > 1000, "{h:?}");
+    let rel = (s.observe().total() - e0).abs() / e0.abs();
+    assert!(rel < 1e-11, "energy error {rel:e} over {h:?}");
+}
+
+/// A ball thrown at a spinning cylinder with eps_t = 0: its contact point leaves with the wall's
+/// surface velocity (u_T' = 0), so it gains spin and sideways speed; the normal part obeys eps_n.
+#[test]
+fn spinning_cylinder_transfers_spin_with_tangential_restitution() {
+    let (r, big, omega, en) = (0.01, 0.1, 20.0, 0.6);
+    let text = format!(
+        "[simulation]\nintegrator = \"hard\"\nduration = 1.0\ndt = 1e-3\n\
+         [[material]]\nname = \"m\"\ndensity = 2500.0\nrestitution = {en}\ntangential-restitution = 0.0\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {r}\npositions = [[0.3, 0.0, 0.0]]\nvelocities = [[-1.0, 0.0, 0.0]]\n\
+         [[wall]]\ntype = \"cylinder-infinite\"\nradius = {big}\nangular-speed = {omega}\n"
+    );
+    let mut s = sim(&text);
+    s.steps(250).expect("steps"); // impact at 0.19 s, then flying away
+    assert_eq!(s.hard_counts().unwrap().wall, 1);
+    let p = &s.particles;
+    // impact on the +x side: normal +x, wall surface velocity omega x (R, 0, 0) = (0, omega R, 0)
+    let n = V3::new(1.0, 0.0, 0.0);
+    let u = p.vel[0] - (p.omega[0] * r).cross(&n) - V3::new(0.0, omega * big, 0.0);
+    assert!((p.vel[0][0] - en * 1.0).abs() < 1e-12, "normal: {:?}", p.vel[0]);
+    assert!((u.dot(&n) - en * 1.0).abs() < 1e-12 && (u - n * u.dot(&n)).norm() < 1e-12, "tangential contact velocity {u:?}");
+    // solid sphere: the tangential change splits 2/7 (2/7 into v, 5/7 into spin) of omega R
+    assert!((p.vel[0][1] - 2.0 / 7.0 * omega * big).abs() < 1e-12, "sideways speed {:?}", p.vel[0]);
+}

@@ -372,6 +372,17 @@ impl HardState {
                 continue;
             }
             if e.other == RECHECK {
+                // a resumed grazing search counts against the cap too, so no step can spin forever
+                done += 1;
+                if done > self.cfg.max_collisions_per_step {
+                    return Err(StepError::TooManyCollisions {
+                        step: step + 1,
+                        time: e.t,
+                        cap: self.cfg.max_collisions_per_step,
+                        id: w.p.id[i],
+                        partner: "a grazing wall".into(),
+                    });
+                }
                 self.advance(w, i, e.t);
                 self.repredict(w, i, e.t, t1, &mut buf);
                 continue;
