@@ -150,6 +150,22 @@ impl Simulation {
         self.hard.as_ref().map(|h| h.counts)
     }
 
+    /// Runs later steps on a pool of `n` worker threads (results do not depend on n).
+    pub fn set_threads(&mut self, n: usize) -> Result<(), String> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| format!("cannot start {n} worker threads: {e}"))?;
+        self.pool = Some(std::sync::Arc::new(pool));
+        Ok(())
+    }
+
+    /// Tells the engine that positions, velocities or spins were changed from outside: forces are
+    /// evaluated afresh and the neighbour list is rebuilt before the next step.
+    pub fn state_changed(&mut self) {
+        self.forces_ready = false;
+        if let Some(h) = self.hard.as_mut() {
+            h.invalidate();
+        }
+    }
+
     /// True for a hard-sphere run.
     pub fn is_hard(&self) -> bool {
         self.hard.is_some()

@@ -242,6 +242,11 @@ impl HardState {
         }
     }
 
+    /// Forces a neighbour-list rebuild before the next step (the state was edited).
+    pub fn invalidate(&mut self) {
+        self.disp2 = f64::INFINITY;
+    }
+
     /// Neighbour-list builds so far.
     pub fn builds(&self) -> u64 {
         self.nl.builds

@@ -75,7 +75,8 @@ pub struct RawMaterial {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawParticles {
     pub material: String,
-    pub radius: toml::Value,
+    pub radius: Option<toml::Value>,
+    pub radii: Option<Vec<f64>>,
     pub lattice: Option<RawLattice>,
     pub positions: Option<Vec<[f64; 3]>>,
     pub random: Option<RawRandom>,

@@ -301,7 +301,32 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             continue;
         };
         let density = materials[mat as usize].density;
-        let Some((rmin, rmax)) = radius_range(c, &p.radius, &key("radius")) else {
+        // one radius (or a uniform range) for the block, or one per listed position
+        let radius_spec = match (&p.radius, &p.radii) {
+            (Some(r), None) => r.clone(),
+            (None, Some(list)) => {
+                if p.positions.as_ref().is_none_or(|x| x.len() != list.len()) {
+                    c.bad(key("radii"), format!("has {} entries: `radii` goes with `positions`, one radius per position", list.len()));
+                    continue;
+                }
+                if let Some(k) = list.iter().position(|r| !(r.is_finite() && *r > 0.0)) {
+                    c.bad(key(&format!("radii[{k}]")), "must be a positive radius in m");
+                    continue;
+                }
+                let lo = list.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = list.iter().cloned().fold(0.0, f64::max);
+                toml::Value::Table(toml::map::Map::from_iter([("min".to_string(), lo.into()), ("max".to_string(), hi.into())]))
+            }
+            (Some(_), Some(_)) => {
+                c.bad(key("radii"), "give either `radius` (the block's) or `radii` (one per position), not both");
+                continue;
+            }
+            (None, None) => {
+                c.bad(key("material"), "a [[particles]] block needs `radius` (m, or { min, max }) or `radii` (one per position)");
+                continue;
+            }
+        };
+        let Some((rmin, rmax)) = radius_range(c, &radius_spec, &key("radius")) else {
             continue;
         };
         let draw_radius = |rng: &mut Rng| {
@@ -359,7 +384,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         if let Some(list) = &p.positions {
             for (k, x) in list.iter().enumerate() {
                 pos.push(c.finite3(x, &key(&format!("positions[{k}]"))));
-                rad.push(draw_radius(&mut rng));
+                rad.push(match &p.radii {
+                    Some(r) => r[k],
+                    None => draw_radius(&mut rng),
+                });
             }
         }
         if let Some(r) = &p.random {

@@ -1,0 +1,55 @@
+"""Reading H5MD files written by `dem-cli run` or `Simulation.write` back into numpy arrays."""
+from dataclasses import dataclass, field
+from typing import Dict
+
+import numpy as np
+
+
+@dataclass
+class Trajectory:
+    """Frames of an H5MD file: arrays indexed [frame, particle, component], SI units."""
+
+    time: np.ndarray
+    step: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    angular_velocities: np.ndarray
+    removed: np.ndarray
+    radii: np.ndarray
+    masses: np.ndarray
+    ids: np.ndarray
+    species: np.ndarray
+    observables: Dict[str, np.ndarray] = field(default_factory=dict)
+    scene: str = ""
+    dt: float = float("nan")
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+def load(path) -> Trajectory:
+    """Reads every frame of an H5MD file written by this engine."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        p = f["particles/all"]
+        obs = {name: g["value"][:] for name, g in f["observables"].items()}
+        params = f["parameters"].attrs
+        scene = params.get("scene", "")
+        if isinstance(scene, bytes):
+            scene = scene.decode()
+        return Trajectory(
+            time=p["position/time"][:],
+            step=p["position/step"][:],
+            positions=p["position/value"][:],
+            velocities=p["velocity/value"][:],
+            angular_velocities=p["angular_velocity/value"][:],
+            removed=p["removed/value"][:].astype(bool),
+            radii=p["radius"][:],
+            masses=p["mass"][:],
+            ids=p["id"][:],
+            species=p["species"][:],
+            observables=obs,
+            scene=str(scene),
+            dt=float(params.get("dt", float("nan"))),
+        )
