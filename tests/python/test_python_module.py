@@ -253,8 +253,8 @@ def test_write_and_load_round_trip(tmp_path):
     sim.write(path)
     sim.step(30)
     sim.write(path)
+    t = dem.load(path)  # while the writer still holds the file
     sim.close()
-    t = dem.load(path)
     assert len(t) == 2 and t.positions.shape == (2, len(sim), 3)
     np.testing.assert_array_equal(t.positions[1], sim.positions)
     assert list(t.step) == [0, 30]

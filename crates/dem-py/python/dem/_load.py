@@ -27,11 +27,20 @@ class Trajectory:
         return len(self.time)
 
 
-def load(path) -> Trajectory:
-    """Reads every frame of an H5MD file written by this engine."""
+def _open(path):
     import h5py
 
-    with h5py.File(path, "r") as f:
+    try:
+        return h5py.File(path, "r")
+    except BlockingIOError:
+        # still open for writing (by a Simulation's write(), or a running dem-cli): every frame is
+        # flushed as written, so reading without HDF5's file lock sees the complete frames
+        return h5py.File(path, "r", locking=False)
+
+
+def load(path) -> Trajectory:
+    """Reads every frame of an H5MD file written by this engine (also while it is being written)."""
+    with _open(path) as f:
         p = f["particles/all"]
         obs = {name: g["value"][:] for name, g in f["observables"].items()}
         params = f["parameters"].attrs
