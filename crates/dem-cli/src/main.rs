@@ -1,8 +1,11 @@
 //! `dem-cli`: runs and checks scene files. Thin over `dem-core`: parses arguments, loads the scene,
 //! drives the `Simulation`, writes output and reports errors (exit 2 for bad input, 1 for a failed run).
 
+mod render;
+
 use clap::{Parser, Subcommand};
-use dem_core::output::H5mdWriter;
+use dem_core::output::{H5mdWriter, McapWriter};
+use dem_core::scene::Format;
 use dem_core::{Scene, Simulation};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -35,7 +38,7 @@ macro_rules! err_raw {
 }
 
 #[derive(Parser)]
-#[command(name = "dem-cli", version, about = "Granular dynamics with the soft-sphere discrete element method")]
+#[command(name = "dem-cli", version, about = "Granular dynamics with the soft- and hard-sphere discrete element methods")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -63,6 +66,35 @@ enum Command {
         #[arg(long)]
         timing: bool,
     },
+    /// Write a POV-Ray scene of a frame of a run (and render it to PNG when povray is installed).
+    Render {
+        /// The run's HDF5 file (from `dem-cli run`).
+        run: PathBuf,
+        /// Frame index (default: the last frame).
+        #[arg(long)]
+        frame: Option<usize>,
+        /// Every frame (frames for a movie).
+        #[arg(long, conflicts_with = "frame")]
+        all: bool,
+        /// Output directory (default: beside the run file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Camera position "x,y,z" in m (default: framing the particles from the front-left, above).
+        #[arg(long)]
+        camera: Option<String>,
+        /// Point the camera looks at, "x,y,z" in m (default: the particles' centre).
+        #[arg(long)]
+        look_at: Option<String>,
+        /// Image width, pixels.
+        #[arg(long, default_value_t = 800)]
+        width: u32,
+        /// Image height, pixels.
+        #[arg(long, default_value_t = 600)]
+        height: u32,
+        /// Write the .pov files only.
+        #[arg(long)]
+        no_png: bool,
+    },
     /// Validate a scene and print what the engine derives from it.
     Check {
         /// Scene file (TOML).
@@ -87,6 +119,9 @@ fn main() -> ExitCode {
             }
         },
         Command::Run { scene, out, set, threads, quiet, timing } => run(&scene, out, &set, threads, quiet, timing),
+        Command::Render { run, frame, all, out, camera, look_at, width, height, no_png } => {
+            render::render(&render::Options { run, frame, all, out, camera, look_at, width, height, png: !no_png })
+        }
     }
 }
 
@@ -164,13 +199,23 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     }
     let h5 = dir.join(format!("{stem}.h5"));
     let mut sim = Simulation::new(&scene);
-    let mut writer = match H5mdWriter::create(&h5, &sim, &scene.source) {
+    let mut writer = match H5mdWriter::create(&h5, &sim, &scene.source, &scene.file) {
         Ok(w) => w,
         Err(e) => {
             err!("error: cannot write the output: {e}");
             return ExitCode::from(1);
         }
     };
+    let mut mcap = None;
+    if scene.output.formats.contains(&Format::Mcap) {
+        match McapWriter::create(&dir.join(format!("{stem}.mcap")), &sim, scene.output.color_by) {
+            Ok(w) => mcap = Some(w),
+            Err(e) => {
+                err!("error: cannot write the output: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
     let total = (scene.duration / scene.dt).round() as u64;
     let bar = if quiet || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
@@ -183,8 +228,12 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         b
     };
     let mut stepping = Duration::ZERO;
-    let write = |w: &mut H5mdWriter, sim: &Simulation| w.write_frame(sim, &sim.observe());
-    if let Err(e) = write(&mut writer, &sim) {
+    let write = |w: &mut H5mdWriter, m: &mut Option<McapWriter>, sim: &Simulation| {
+        let o = sim.observe();
+        w.write_frame(sim, &o)?;
+        m.as_mut().map_or(Ok(()), |m| m.write_frame(sim, &o))
+    };
+    if let Err(e) = write(&mut writer, &mut mcap, &sim) {
         err!("error: {e}");
         return ExitCode::from(1);
     }
@@ -208,7 +257,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         if timing {
             err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
         }
-        if let Err(e) = write(&mut writer, &sim) {
+        if let Err(e) = write(&mut writer, &mut mcap, &sim) {
             bar.abandon();
             err!("error: {e}");
             return ExitCode::from(1);
@@ -217,6 +266,10 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         bar.set_message(format!("{:.4e}", sim.time));
     }
     bar.finish_and_clear();
+    if let Some(Err(e)) = mcap.as_mut().map(|m| m.finish()) {
+        err!("error: {e}");
+        return ExitCode::from(1);
+    }
     if !quiet {
         let ps = (sim.particles.len() as f64 * total as f64).max(1.0);
         out!(

@@ -589,8 +589,9 @@ impl Simulation {
         self.engine()?;
         let e = self.engine.as_ref().expect("engine");
         let text = self.scene.as_ref().map(|s| s.source.clone()).unwrap_or_default();
+        let file = self.scene.as_ref().map(|s| s.file.clone()).unwrap_or_default();
         if !self.writers.contains_key(&path) {
-            let w = H5mdWriter::create(&path, e, &text).map_err(|x| SimulationError::new_err(x.to_string()))?;
+            let w = H5mdWriter::create(&path, e, &text, &file).map_err(|x| SimulationError::new_err(x.to_string()))?;
             self.writers.insert(path.clone(), w);
         }
         let w = self.writers.get_mut(&path).expect("writer");

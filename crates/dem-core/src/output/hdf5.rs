@@ -6,6 +6,7 @@
 //! Every frame is flushed, so a run killed part-way keeps every frame written before it.
 
 use crate::diag::Observables;
+use crate::state::V3;
 use crate::Simulation;
 use hdf5::types::VarLenUnicode;
 use ndarray::{s, Array3};
@@ -39,6 +40,8 @@ pub struct H5mdWriter {
     angular_velocity: Series,
     removed: Series,
     observables: Vec<(&'static str, Series)>,
+    /// Frame times, for the XDMF index beside the file.
+    times: Vec<f64>,
 }
 
 const OBSERVABLES: [(&str, &str); 9] = [
@@ -60,7 +63,9 @@ fn vstr(s: &str) -> VarLenUnicode {
 
 impl H5mdWriter {
     /// Creates the file (replacing an old one) and writes the fixed data.
-    pub fn create(path: &Path, sim: &Simulation, scene_text: &str) -> Result<Self, OutputError> {
+    /// `scene_file` names the scene the text came from (meshes are found relative to it when the
+    /// file is rendered later).
+    pub fn create(path: &Path, sim: &Simulation, scene_text: &str, scene_file: &str) -> Result<Self, OutputError> {
         let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
         let file = hdf5::File::create(path).map_err(err)?;
         let n = sim.particles.len();
@@ -123,6 +128,8 @@ impl H5mdWriter {
 
         let params = file.create_group("parameters").map_err(err)?;
         params.new_attr::<VarLenUnicode>().shape(()).create("scene").map_err(err)?.write_scalar(&vstr(scene_text)).map_err(err)?;
+        let scene_path = std::fs::canonicalize(scene_file).map(|p| p.display().to_string()).unwrap_or_else(|_| scene_file.to_string());
+        params.new_attr::<VarLenUnicode>().shape(()).create("scene_file").map_err(err)?.write_scalar(&vstr(&scene_path)).map_err(err)?;
         params.new_attr::<f64>().shape(()).create("dt").map_err(err)?.write_scalar(&sim.dt).map_err(err)?;
         params.new_attr_builder().with_data(sim.gravity.as_slice()).create("gravity").map_err(err)?;
         let integrator = if sim.is_hard() { "hard" } else { "soft" };
@@ -156,7 +163,7 @@ impl H5mdWriter {
         }
         params.new_attr::<VarLenUnicode>().shape(()).create("contact_model").map_err(err)?.write_scalar(&vstr(&sim.kernel_name())).map_err(err)?;
         file.flush().map_err(err)?;
-        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables })
+        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables, times: vec![] })
     }
 
     /// Appends one frame (state and observables) and flushes the file.
@@ -192,8 +199,10 @@ impl H5mdWriter {
             append(series, k, sim.step_count, sim.time).map_err(err)?;
         }
         self.frames += 1;
+        self.times.push(sim.time);
         self.file.flush().map_err(err)?;
-        Ok(())
+        super::xdmf::write_xdmf(&self.path, n, &self.times)
+            .map_err(|e| OutputError { path: self.path.with_extension("xmf"), message: format!("cannot write the XDMF index: {e}") })
     }
 
     /// Frames written.
@@ -235,4 +244,61 @@ fn extent(sim: &Simulation) -> ([f64; 3], [f64; 3]) {
         }
     }
     (lo, hi)
+}
+
+/// One frame of an H5MD file written by [`H5mdWriter`], with what a renderer needs.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Frame index and the number of frames in the file.
+    pub index: usize,
+    /// Frames in the file.
+    pub frames: usize,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Positions, m.
+    pub pos: Vec<V3>,
+    /// Radii, m.
+    pub radius: Vec<f64>,
+    /// Material index per particle.
+    pub species: Vec<u32>,
+    /// Removed flags.
+    pub removed: Vec<bool>,
+    /// The scene text and the scene file it came from.
+    pub scene: String,
+    /// Path of the scene file when the run was made.
+    pub scene_file: String,
+}
+
+/// Reads frame `k` of an H5MD file written by this engine.
+pub fn read_frame(path: &Path, k: usize) -> Result<Frame, OutputError> {
+    let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
+    let file = hdf5::File::open(path).map_err(err)?;
+    let all = file.group("particles/all").map_err(err)?;
+    let pos = all.dataset("position/value").map_err(err)?;
+    let shape = pos.shape();
+    let frames = shape.first().copied().unwrap_or(0);
+    if k >= frames {
+        return Err(OutputError {
+            path: path.to_path_buf(),
+            message: format!("frame {k} does not exist: the file has {frames} frames (0 to {})", frames.saturating_sub(1)),
+        });
+    }
+    let x: ndarray::Array2<f64> = pos.read_slice(s![k, .., ..]).map_err(err)?;
+    let time: Vec<f64> = all.dataset("position/time").map_err(err)?.read_raw().map_err(err)?;
+    let removed: ndarray::Array1<i8> = all.dataset("removed/value").map_err(err)?.read_slice(s![k, ..]).map_err(err)?;
+    let params = file.group("parameters").map_err(err)?;
+    let text = |name: &str| -> String {
+        params.attr(name).and_then(|a| a.read_scalar::<VarLenUnicode>()).map(|s| s.as_str().to_string()).unwrap_or_default()
+    };
+    Ok(Frame {
+        index: k,
+        frames,
+        time: time.get(k).copied().unwrap_or(0.0),
+        pos: x.rows().into_iter().map(|r| V3::new(r[0], r[1], r[2])).collect(),
+        radius: all.dataset("radius").map_err(err)?.read_raw().map_err(err)?,
+        species: all.dataset("species").map_err(err)?.read_raw().map_err(err)?,
+        removed: removed.iter().map(|&r| r != 0).collect(),
+        scene: text("scene"),
+        scene_file: text("scene_file"),
+    })
 }

@@ -39,8 +39,10 @@ pub enum Integrator {
 /// Output formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
-    /// H5MD 1.1 in HDF5.
+    /// H5MD 1.1 in HDF5 (with an XDMF index beside it).
     Hdf5,
+    /// MCAP with Foxglove SceneUpdate messages.
+    Mcap,
 }
 
 /// Output settings.
@@ -50,6 +52,8 @@ pub struct OutputConfig {
     pub interval: f64,
     /// Formats to write.
     pub formats: Vec<Format>,
+    /// Particle colours in viewers.
+    pub color_by: crate::output::ColorBy,
 }
 
 /// Shortest contact duration among the scene's pairs, and which pair it is.

@@ -51,6 +51,7 @@ pub struct RawDomain {
 pub struct RawOutput {
     pub interval: Option<f64>,
     pub formats: Option<Vec<String>>,
+    pub color_by: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]

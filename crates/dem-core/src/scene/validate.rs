@@ -7,6 +7,7 @@ use crate::domain::Domain;
 use crate::hard::HardConfig;
 use crate::material::{hooke_damping_ratio, Material, NormalLaw, Overflow, PairOverride, PairTable};
 use crate::neighbor::build_half_list;
+use crate::output::ColorBy;
 use crate::rng::Rng;
 use crate::state::{Particles, V3};
 use crate::walls::{Geometry, Motion, Wall};
@@ -532,9 +533,19 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     for (k, f) in raw.output.as_ref().and_then(|o| o.formats.clone()).unwrap_or_else(|| vec!["hdf5".into()]).iter().enumerate() {
         match f.as_str() {
             "hdf5" | "h5md" => formats.push(Format::Hdf5),
-            other => c.bad(format!("output.formats[{k}]"), format!("\"{other}\" is not an output format; valid: \"hdf5\"")),
+            "mcap" => formats.push(Format::Mcap),
+            other => c.bad(format!("output.formats[{k}]"), format!("\"{other}\" is not an output format; valid: \"hdf5\", \"mcap\"")),
         }
     }
+    let color_by = match raw.output.as_ref().and_then(|o| o.color_by.as_deref()).unwrap_or("material") {
+        "material" => ColorBy::Material,
+        "speed" => ColorBy::Speed,
+        "height" => ColorBy::Height,
+        other => {
+            c.bad("output.color-by", format!("\"{other}\" is not a colouring; valid: \"material\" (default), \"speed\", \"height\""));
+            ColorBy::Material
+        }
+    };
     if !c.errors.is_empty() {
         return None;
     }
@@ -664,7 +675,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         overflow,
         damping_velocity,
         domain,
-        output: OutputConfig { interval, formats },
+        output: OutputConfig { interval, formats, color_by },
         materials,
         overrides,
         particles,

@@ -7,6 +7,7 @@
 
 mod closest;
 pub mod mesh;
+pub mod tess;
 
 use crate::state::V3;
 pub use closest::perpendicular;

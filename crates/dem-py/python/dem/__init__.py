@@ -20,5 +20,6 @@ goes through the same validation and the same stepping code.
 """
 from ._dem import SceneError, Simulation, SimulationError, __version__
 from ._load import Trajectory, load
+from ._plot import plot
 
-__all__ = ["Simulation", "SceneError", "SimulationError", "Trajectory", "load", "__version__"]
+__all__ = ["Simulation", "SceneError", "SimulationError", "Trajectory", "load", "plot", "__version__"]
