@@ -311,3 +311,22 @@ def test_run_callback_every_and_until(tmp_path):
         expect.append(last)
     assert times == expect
     assert sim.step_count == last
+
+
+def test_live_views_share_engine_memory(tmp_path):
+    sim = dem.Simulation.from_toml(_good(tmp_path))
+    x = sim.view("positions")
+    r = sim.view("radii")
+    assert x.shape == (len(sim), 3) and x.dtype == np.float64 and not x.flags.writeable
+    np.testing.assert_array_equal(x, sim.positions)
+    np.testing.assert_array_equal(r, sim.radii)
+    before = sim.positions
+    sim.step(2000)
+    np.testing.assert_array_equal(x, sim.positions)  # live: it moved with the simulation
+    assert not np.array_equal(x, before)
+    with pytest.raises(ValueError):
+        x[0, 0] = 1.0
+    with pytest.raises(ValueError, match="no view named"):
+        sim.view("forces")
+    del sim  # the view keeps the engine alive
+    assert np.isfinite(x).all()

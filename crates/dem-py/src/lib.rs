@@ -518,6 +518,46 @@ impl Simulation {
         self.set_vectors(value, "angular_velocities", |p| &mut p.omega)
     }
 
+    /// A live, read-only view of engine memory (no copy): "positions", "velocities",
+    /// "angular_velocities" (N x 3) or "radii", "masses" (N). It changes as the simulation steps
+    /// (copy it to keep a snapshot) and stays valid as long as the simulation does.
+    fn view<'py>(slf: Bound<'py, Self>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        let py = slf.py();
+        let (ptr, n, cols) = {
+            let mut me = slf.borrow_mut();
+            let p = &me.engine()?.particles;
+            let n = p.len();
+            match name {
+                "positions" => (p.pos.as_ptr() as *const f64, n, 3),
+                "velocities" => (p.vel.as_ptr() as *const f64, n, 3),
+                "angular_velocities" => (p.omega.as_ptr() as *const f64, n, 3),
+                "radii" => (p.radius.as_ptr(), n, 1),
+                "masses" => (p.mass.as_ptr(), n, 1),
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "no view named \"{other}\"; valid: \"positions\", \"velocities\", \"angular_velocities\", \"radii\", \"masses\""
+                    )))
+                }
+            }
+        };
+        let owner = slf.into_any();
+        // SAFETY: the particle arrays are allocated once when the scene is fixed and never
+        // resized (removal only sets a flag), a V3 is three contiguous f64, and `owner` keeps the
+        // simulation (and so the buffer) alive as long as the array exists.
+        let arr = unsafe {
+            if cols == 3 {
+                let v = numpy::ndarray::ArrayView2::from_shape_ptr((n, 3), ptr);
+                PyArray2::borrow_from_array(&v, owner).into_any()
+            } else {
+                let v = numpy::ndarray::ArrayView1::from_shape_ptr(n, ptr);
+                PyArray1::borrow_from_array(&v, owner).into_any()
+            }
+        };
+        arr.call_method1("setflags", (false,))?;
+        let _ = py;
+        Ok(arr)
+    }
+
     /// Radii, m (N float64).
     #[getter]
     fn radii<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {

@@ -65,6 +65,8 @@ class Simulation:
     positions: np.ndarray
     velocities: np.ndarray
     angular_velocities: np.ndarray
+    def view(self, name: str) -> np.ndarray:
+        """Live read-only view (no copy) of "positions", "velocities", "angular_velocities", "radii" or "masses"."""
     @property
     def radii(self) -> np.ndarray: ...
     @property
