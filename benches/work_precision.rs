@@ -1,0 +1,213 @@
+//! Work-precision: run time against error on problems with known answers, sweeping the accuracy
+//! knob (the time step) of each integrator. Writes `docs/work-precision-<problem>.csv`; draw the
+//! diagrams with `python3 scripts/plot_work_precision.py`. Run: `cargo bench --bench work_precision`.
+//!
+//! Problems:
+//! - `restitution-hooke`, `restitution-hertz`: a sphere dropped on a plane at 0.5 m/s with
+//!   eps_N = 0.5; error |e_achieved / e - 1|; soft spheres over dt = t_c / 10 .. t_c / 400, and
+//!   the hard-sphere impact (exact by construction) on the same axes;
+//! - `contact-duration-hooke`: the elastic contact duration against pi sqrt(mu / k);
+//! - `sliding-rolling`: a sphere sliding without spin on a floor (mu = 0.3) ends rolling at 5/7 of
+//!   its speed; error |v_f / v0 - 5/7| / (5/7);
+//! - `gas-energy`: 1000 elastic frictionless spheres in a periodic box for 5 ms; error max |dE| / E,
+//!   stiff soft spheres (Hooke, e = 1) against hard spheres.
+//!
+//! Wall time is the stepping only, the fastest of three runs (the machine is shared).
+
+use dem_core::{Simulation, V3};
+use dem_suite::{sim, v};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+const R: f64 = 1.0e-3;
+const V0: f64 = 0.5;
+
+struct Row {
+    integrator: &'static str,
+    knob: String,
+    dt: f64,
+    wall_s: f64,
+    error: f64,
+}
+
+/// Fastest of three runs of `f`, which returns (stepping seconds, error, dt).
+fn best(f: impl Fn() -> (f64, f64, f64)) -> (f64, f64, f64) {
+    let mut out = f();
+    for _ in 0..2 {
+        let r = f();
+        if r.0 < out.0 {
+            out = r;
+        }
+    }
+    out
+}
+
+fn drop_scene(integrator: &str, law: &str, e: f64, knob: &str) -> String {
+    let gap = 0.05 * R;
+    format!(
+        "[simulation]\nintegrator = \"{integrator}\"\n{knob}\nduration = 1.0\n\n[[material]]\nname = \"m\"\ndensity = 2500.0\n{law}\nrestitution = {e}\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\n\n[[wall]]\ntype = \"plane\"\n",
+        v(V3::new(0.0, 0.0, R + gap)),
+        v(V3::new(0.0, 0.0, -V0))
+    )
+}
+
+/// Steps until the sphere has touched the plane and left it; returns (seconds, rebound speed,
+/// contact duration).
+fn bounce(s: &mut Simulation) -> (f64, f64, f64) {
+    let t0 = Instant::now();
+    let (mut t_in, mut t_out) = (None, None);
+    let mut prev = R - s.particles.pos[0][2];
+    while t_out.is_none() && s.time < 0.1 {
+        s.step().expect("step");
+        let x = R - s.particles.pos[0][2];
+        if prev <= 0.0 && x > 0.0 && t_in.is_none() {
+            t_in = Some(s.time - s.dt * x / (x - prev));
+        }
+        if prev > 0.0 && x <= 0.0 && t_in.is_some() {
+            t_out = Some(s.time - s.dt * x / (x - prev));
+        }
+        if s.is_hard() && s.particles.vel[0][2] > 0.0 {
+            break;
+        }
+        prev = x;
+    }
+    let dur = match (t_in, t_out) {
+        (Some(a), Some(b)) => b - a,
+        _ => 0.0,
+    };
+    (t0.elapsed().as_secs_f64(), s.particles.vel[0][2], dur)
+}
+
+const FRACTIONS: [f64; 7] = [0.1, 0.05, 0.02, 0.01, 0.005, 0.0025, 0.00125];
+
+fn restitution(law: &str) -> Vec<Row> {
+    let e = 0.5;
+    let mut rows = vec![];
+    for f in FRACTIONS {
+        let (wall_s, error, dt) = best(|| {
+            let mut s = sim(&drop_scene("soft", law, e, &format!("dt = \"auto\"\ndt-fraction = {f}")));
+            let (t, up, _) = bounce(&mut s);
+            (t, ((up / V0) / e - 1.0).abs(), s.dt)
+        });
+        rows.push(Row { integrator: "soft", knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error });
+    }
+    let (wall_s, error, dt) = best(|| {
+        let mut s = sim(&drop_scene("hard", "", e, "dt = 1e-5"));
+        let (t, up, _) = bounce(&mut s);
+        (t, ((up / V0) / e - 1.0).abs(), s.dt)
+    });
+    rows.push(Row { integrator: "hard", knob: "dt=1e-5".into(), dt, wall_s, error });
+    rows
+}
+
+fn contact_duration() -> Vec<Row> {
+    let k = 1.0e4;
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let exact = std::f64::consts::PI * (m / k).sqrt();
+    FRACTIONS
+        .iter()
+        .map(|&f| {
+            let (wall_s, error, dt) = best(|| {
+                let mut s = sim(&drop_scene("soft", &format!("stiffness = {k}"), 1.0, &format!("dt = \"auto\"\ndt-fraction = {f}")));
+                let (t, _, dur) = bounce(&mut s);
+                (t, (dur / exact - 1.0).abs(), s.dt)
+            });
+            Row { integrator: "soft", knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error }
+        })
+        .collect()
+}
+
+fn sliding_rolling() -> Vec<Row> {
+    let (mu, k, v0, g) = (0.3, 1.0e4, 0.1, 9.81);
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let z0 = R - m * g / k;
+    let t_s = 2.0 * v0 / (7.0 * mu * g);
+    FRACTIONS
+        .iter()
+        .map(|&f| {
+            let (wall_s, error, dt) = best(|| {
+                let text = format!(
+                    "[simulation]\ndt = \"auto\"\ndt-fraction = {f}\nduration = 1.0\ngravity = [0.0, 0.0, -{g}]\n\n[[material]]\nname = \"m\"\ndensity = 2500.0\nstiffness = {k}\nrestitution = 0.5\nfriction = {mu}\n\n\
+                     [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\n\n[[wall]]\ntype = \"plane\"\n",
+                    v(V3::new(0.0, 0.0, z0)),
+                    v(V3::new(v0, 0.0, 0.0))
+                );
+                let mut s = sim(&text);
+                let steps = (3.0 * t_s / s.dt).ceil() as u64;
+                let t0 = Instant::now();
+                s.steps(steps).expect("steps");
+                let t = t0.elapsed().as_secs_f64();
+                (t, (s.particles.vel[0][0] / v0 / (5.0 / 7.0) - 1.0).abs(), s.dt)
+            });
+            Row { integrator: "soft", knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error }
+        })
+        .collect()
+}
+
+fn gas_energy() -> Vec<Row> {
+    let side = 0.015;
+    let body = format!(
+        "[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [{side}, {side}, {side}]\nperiodic = [true, true, true]\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = 0.5e-3\nrandom = {{ region = {{ box = {{ min = [0.0, 0.0, 0.0], max = [{side}, {side}, {side}] }} }}, count = 1000 }}\n\
+         random-velocity = {{ speed = 1.7 }}\n"
+    );
+    let duration = 5e-3;
+    let run = |integrator: &str, knob: &str, law: &str| {
+        best(|| {
+            let text = format!(
+                "[simulation]\nintegrator = \"{integrator}\"\n{knob}\nduration = {duration}\nseed = 3\n\n[[material]]\nname = \"m\"\ndensity = 2500.0\n{law}\nrestitution = 1.0\n\n{body}"
+            );
+            let mut s = sim(&text);
+            let e0 = s.observe().total();
+            let steps = (duration / s.dt).round() as u64;
+            let chunk = (steps / 50).max(1);
+            let (mut done, mut worst, mut t) = (0, 0.0f64, 0.0);
+            while done < steps {
+                let k = chunk.min(steps - done);
+                let t0 = Instant::now();
+                s.steps(k).expect("steps");
+                t += t0.elapsed().as_secs_f64();
+                done += k;
+                worst = worst.max((s.observe().total() - e0).abs() / e0);
+            }
+            (t, worst, s.dt)
+        })
+    };
+    let mut rows = vec![];
+    for f in [0.1, 0.05, 0.02, 0.01, 0.005] {
+        let (wall_s, error, dt) = run("soft", &format!("dt = \"auto\"\ndt-fraction = {f}"), "stiffness = 5.0e5");
+        rows.push(Row { integrator: "soft", knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error });
+    }
+    for dt in [1e-5, 3e-5, 1e-4] {
+        let (wall_s, error, dt) = run("hard", &format!("dt = {dt}"), "");
+        rows.push(Row { integrator: "hard", knob: format!("dt={dt:e}"), dt, wall_s, error });
+    }
+    rows
+}
+
+fn main() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let date = std::process::Command::new("date").arg("-u").arg("+%Y-%m-%dT%H:%M:%SZ").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    let problems: Vec<(&str, &str, Vec<Row>)> = vec![
+        ("restitution-hooke", "|e_achieved/e - 1|, sphere on plane, Hooke, e = 0.5", restitution("stiffness = 1.0e4")),
+        ("restitution-hertz", "|e_achieved/e - 1|, sphere on plane, Hertz, e = 0.5", restitution("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3")),
+        ("contact-duration-hooke", "|t_c/(pi sqrt(m/k)) - 1|, elastic sphere on plane", contact_duration()),
+        ("sliding-rolling", "|v_f/v0 / (5/7) - 1|, sliding sphere, mu = 0.3", sliding_rolling()),
+        ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy()),
+    ];
+    for (name, what, rows) in problems {
+        let mut csv = String::new();
+        let _ = writeln!(csv, "# work precision: {name}: error = {what}");
+        let _ = writeln!(csv, "# machine: {host}, {cores} cores; {date}; cargo bench --bench work_precision");
+        let _ = writeln!(csv, "integrator,knob,dt_s,wall_s,error");
+        for r in &rows {
+            let _ = writeln!(csv, "{},{},{:e},{:e},{:e}", r.integrator, r.knob, r.dt, r.wall_s, r.error);
+            println!("{name:24} {:5} {:>10} dt {:.3e} s  {:.3e} s  error {:.3e}", r.integrator, r.knob, r.dt, r.wall_s, r.error);
+        }
+        let path = root.join("docs").join(format!("work-precision-{name}.csv"));
+        std::fs::write(&path, csv).expect("write csv");
+    }
+}
