@@ -190,10 +190,19 @@ fn main() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let date = std::process::Command::new("date").arg("-u").arg("+%Y-%m-%dT%H:%M:%SZ").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    let date = std::process::Command::new("date")
+        .arg("-u")
+        .arg("+%Y-%m-%dT%H:%M:%SZ")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
     let problems: Vec<(&str, &str, Vec<Row>)> = vec![
         ("restitution-hooke", "|e_achieved/e - 1|, sphere on plane, Hooke, e = 0.5", restitution("stiffness = 1.0e4")),
-        ("restitution-hertz", "|e_achieved/e - 1|, sphere on plane, Hertz, e = 0.5", restitution("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3")),
+        (
+            "restitution-hertz",
+            "|e_achieved/e - 1|, sphere on plane, Hertz, e = 0.5",
+            restitution("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3"),
+        ),
         ("contact-duration-hooke", "|t_c/(pi sqrt(m/k)) - 1|, elastic sphere on plane", contact_duration()),
         ("sliding-rolling", "|v_f/v0 / (5/7) - 1|, sliding sphere, mu = 0.3", sliding_rolling()),
         ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy()),

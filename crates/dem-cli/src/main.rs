@@ -245,6 +245,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         let t0 = Instant::now();
         let res = sim.steps(target - sim.step_count);
         stepping += t0.elapsed();
+        let res = res.and_then(|_| sim.check_overlaps());
         if let Err(e) = res {
             bar.abandon();
             err!("error: {e}");

@@ -26,5 +26,5 @@ pub mod walls;
 
 pub use diag::Observables;
 pub use scene::{Scene, SceneError, SceneErrors};
-pub use sim::{Simulation, StepError};
+pub use sim::{Simulation, StepError, OVERLAP_LIMIT};
 pub use state::{Particles, V3};

@@ -17,7 +17,7 @@ use std::time::Instant;
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum StepError {
     /// Position, velocity or spin became NaN or infinite.
-    #[error("particle {id}: non-finite state at step {step} (t = {time:.6e} s); the time step is too large for the contact stiffness or the input is invalid")]
+    #[error("particle {id}: non-finite state at step {step} (t = {time:.6e} s); the time step {dt:.3e} s is too large for the contact stiffness (try {safe:.3e} s or less) or the input is invalid")]
     NonFinite {
         /// Particle id.
         id: u64,
@@ -25,6 +25,31 @@ pub enum StepError {
         step: u64,
         /// Time, s.
         time: f64,
+        /// The time step, s.
+        dt: f64,
+        /// A time step to try instead, s.
+        safe: f64,
+    },
+    /// A contact far deeper than a soft-sphere contact can be: the integration is unstable (or the
+    /// impacts are faster than the stiffness was chosen for).
+    #[error("particles {id} and {partner} overlap by {fraction:.2} of the smaller radius at step {step} (t = {time:.6e} s), beyond the limit of {limit}: the run is unstable; use a time step of {safe:.3e} s or less (now {dt:.3e} s), a stiffer material, or give `simulation.impact-speed` for Hertz contacts")]
+    Overlap {
+        /// Particle id.
+        id: u64,
+        /// Partner particle id, or the wall's name.
+        partner: String,
+        /// Overlap / smaller radius.
+        fraction: f64,
+        /// The limit.
+        limit: f64,
+        /// Step.
+        step: u64,
+        /// Time, s.
+        time: f64,
+        /// The time step, s.
+        dt: f64,
+        /// A time step to try instead, s.
+        safe: f64,
     },
     /// The hard-sphere collapse guard: too many impacts in one step.
     #[error("more than {cap} impacts in step {step} (t = {time:.6e} s), the last between particle {id} and {partner}: inelastic collapse or a jammed packing; raise `simulation.collapse-speed` (impacts slower than it are elastic), use the soft-sphere integrator for dense packings, or raise `simulation.max-collisions-per-step`")]
@@ -41,6 +66,11 @@ pub enum StepError {
         partner: String,
     },
 }
+
+/// Largest overlap, as a fraction of the smaller radius, a soft-sphere run accepts before it
+/// stops as unstable ([`Simulation::check_overlaps`]). Contacts resolved at the automatic dt stay
+/// near 1% at the scene's reference impact speed.
+pub const OVERLAP_LIMIT: f64 = 0.5;
 
 /// A particle stuck to a wall: its position in the wall's frame.
 #[derive(Clone, Copy, Debug)]
@@ -297,7 +327,13 @@ impl Simulation {
             let out = self.finish_pass(mode);
             self.step_count += 1;
             if let Some(i) = out.bad {
-                return Err(StepError::NonFinite { id: self.particles.id[i], step: self.step_count, time: self.time });
+                return Err(StepError::NonFinite {
+                    id: self.particles.id[i],
+                    step: self.step_count,
+                    time: self.time,
+                    dt: self.dt,
+                    safe: 0.25 * self.dt,
+                });
             }
             (v_max, disp2) = (out.v_max, out.max_disp2);
             if self.special_walls {
@@ -388,6 +424,39 @@ impl Simulation {
             self.omega_pred[i] = p.omega[i];
         }
         disp2
+    }
+
+    /// Stops an unstable soft-sphere run: an error if some contact overlaps by more than
+    /// [`OVERLAP_LIMIT`] of the smaller radius, naming both particles and a safer dt. Runs call it
+    /// before writing each frame, so no frame of an unstable state reaches the output.
+    pub fn check_overlaps(&self) -> Result<(), StepError> {
+        let p = &self.particles;
+        let mut worst: Option<(f64, usize, String)> = None;
+        for c in self.contacts() {
+            let i = c.i as usize;
+            let (r, partner) = if c.wall {
+                (p.radius[i], format!("wall `{}`", self.walls[c.j as usize].name))
+            } else {
+                (p.radius[i].min(p.radius[c.j as usize]), p.id[c.j as usize].to_string())
+            };
+            let f = c.overlap / r;
+            if worst.as_ref().is_none_or(|w| f > w.0) {
+                worst = Some((f, i, partner));
+            }
+        }
+        match worst {
+            Some((fraction, i, partner)) if fraction > OVERLAP_LIMIT => Err(StepError::Overlap {
+                id: p.id[i],
+                partner,
+                fraction,
+                limit: OVERLAP_LIMIT,
+                step: self.step_count,
+                time: self.time,
+                dt: self.dt,
+                safe: 0.25 * self.dt,
+            }),
+            _ => Ok(()),
+        }
     }
 
     /// Every current contact, with overlap, force on p and elastic energy (none for hard spheres).

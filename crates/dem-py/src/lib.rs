@@ -182,7 +182,7 @@ impl Simulation {
     fn advance(&mut self, py: Python<'_>, k: u64) -> PyResult<u64> {
         let e = self.engine()?;
         let t0 = Instant::now();
-        py.detach(|| e.steps(k)).map_err(|x| SimulationError::new_err(x.to_string()))?;
+        py.detach(|| e.steps(k).and_then(|_| e.check_overlaps())).map_err(|x| SimulationError::new_err(x.to_string()))?;
         py.check_signals()?;
         let took = t0.elapsed().as_secs_f64();
         Ok(if took < 0.05 {

@@ -488,7 +488,7 @@ impl HardState {
         self.disp2 = disp2;
         times.drift += processed.elapsed().as_secs_f64();
         if let Some(i) = (0..n).find(|&i| !(p.pos[i].iter().chain(p.vel[i].iter()).all(|x| x.is_finite()))) {
-            return Err(StepError::NonFinite { id: p.id[i], step: step + 1, time: t1 });
+            return Err(StepError::NonFinite { id: p.id[i], step: step + 1, time: t1, dt: t1 - t0, safe: 0.25 * (t1 - t0) });
         }
         Ok(())
     }

@@ -1,0 +1,139 @@
+//! Numerical stability under stress (fast cases; see docs/performance.md for the long ones).
+//!
+//! - dt swept upward until the run goes unstable: the engine stops by itself with a message naming
+//!   the step, the particles and a safer dt, and the frames written before contain no NaN;
+//! - stiff springs (k_N x 100), very low gravity (1e-5 m/s^2), a radius ratio of 10: runs stay
+//!   finite, within the overlap limit, and their energy never grows (every contact dissipates);
+//! - a hard-sphere projectile 1000 times faster than the bed's speed scale sqrt(g d): nothing
+//!   tunnels through the floor or through another particle.
+
+use dem_core::{Simulation, StepError, V3};
+use dem_suite::{cli, scratch, sim, v};
+
+const HERTZ_PAIR: &str = r#"[simulation]
+duration = 0.002
+dt-fraction = FRACTION
+impact-speed = 0.001
+
+[output]
+interval = 0.0001
+
+[[material]]
+name = "m"
+density = 2500.0
+normal = "hertz"
+young-modulus = 1.0e7
+poisson-ratio = 0.3
+restitution = 0.5
+
+[[particles]]
+material = "m"
+radius = 1e-3
+positions = [[0.0, 0.0, 0.0], [2.1e-3, 0.0, 0.0]]
+velocities = [[20.0, 0.0, 0.0], [-20.0, 0.0, 0.0]]
+"#;
+
+/// The Hertz contact duration is set for 1 mm/s impacts but the spheres meet at 40 m/s, so the
+/// real contact is 7.5 times shorter than the one dt was chosen for: raising dt-fraction from
+/// 1/100 to 1/10 leaves too few steps in the contact.
+#[test]
+fn dt_swept_upward_stops_with_a_clear_message_and_no_nan_in_the_output() {
+    let dir = scratch("stability-dt");
+    for (fraction, stable) in [(0.01, true), (0.05, true), (0.1, false)] {
+        let path = dir.join(format!("pair-{fraction}.toml"));
+        std::fs::write(&path, HERTZ_PAIR.replace("FRACTION", &fraction.to_string())).unwrap();
+        let out = dir.join(format!("out-{fraction}"));
+        let (code, _, err) = cli(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+        if stable {
+            assert_eq!(code, 0, "dt-fraction {fraction}: {err}");
+        } else {
+            assert_eq!(code, 1, "dt-fraction {fraction} should be caught: {err}");
+            for want in ["particles 0 and 1 overlap by", "beyond the limit of 0.5", "at step", "use a time step of", "frames were written"] {
+                assert!(err.contains(want), "message lacks {want:?}:\n{err}");
+            }
+        }
+        let f = hdf5::File::open(out.join(format!("pair-{fraction}.h5"))).unwrap();
+        let x: Vec<f64> = f.dataset("particles/all/position/value").unwrap().read_raw().unwrap();
+        let w: Vec<f64> = f.dataset("particles/all/velocity/value").unwrap().read_raw().unwrap();
+        assert!(!x.is_empty() && x.iter().chain(&w).all(|a| a.is_finite()), "dt-fraction {fraction}: NaN in the output");
+    }
+}
+
+/// A jittered lattice block settling on a floor, with the given material and gravity.
+fn pile(mat: &str, radius: &str, gravity: f64, extra: &str) -> Simulation {
+    sim(&format!(
+        "[simulation]\nduration = 1.0\ngravity = [0.0, 0.0, -{gravity}]\nseed = 5\n\n[[material]]\nname = \"m\"\ndensity = 2500.0\n{mat}\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {radius}\nlattice = {{ min = [0.0, 0.0, 0.0], max = [0.012, 0.012, 0.012], spacing = 2.4e-3, jitter = 0.02 }}\n\
+         velocity = [0.0, 0.0, -0.3]\n{extra}\n[[wall]]\ntype = \"plane\"\n"
+    ))
+}
+
+/// Steps `n` in chunks; the total energy (with gravity's, and the contact springs') never grows
+/// beyond round-off, no contact passes the overlap limit, the state stays finite. Returns the
+/// energy dissipated as a fraction of the initial kinetic energy (the floor and the contacts at
+/// work: above zero once the block has landed).
+fn dissipates(s: &mut Simulation, n: u64, what: &str) -> f64 {
+    let e0 = s.observe().total();
+    let k0 = s.observe().kinetic;
+    for _ in 0..50 {
+        s.steps(n / 50).unwrap_or_else(|e| panic!("{what}: {e}"));
+        s.check_overlaps().unwrap_or_else(|e| panic!("{what}: {e}"));
+        let o = s.observe();
+        assert!(o.total() <= e0 + 1e-9 * k0.max(e0.abs()), "{what}: energy grew from {e0:e} to {:e} at t = {:e}", o.total(), s.time);
+    }
+    (e0 - s.observe().total()) / k0
+}
+
+#[test]
+fn stiff_springs_low_gravity_and_radius_ratio_ten_stay_stable() {
+    let base = "stiffness = 2.0e3\nrestitution = 0.5\nfriction = 0.5";
+    let stiff = "stiffness = 2.0e5\nrestitution = 0.5\nfriction = 0.5";
+    // k_N x 100: the automatic dt follows the ten times shorter contact
+    let mut s = pile(stiff, "1.0e-3", 9.81, "");
+    let k = dissipates(&mut s, 40_000, "k_N x 100");
+    assert!(k > 0.05, "k_N x 100: the block should have landed and dissipated (fraction {k})");
+    // asteroid-surface gravity: the block was thrown down at 0.3 m/s and lands all the same
+    let mut s = pile(base, "1.0e-3", 1e-5, "");
+    let k = dissipates(&mut s, 20_000, "g = 1e-5");
+    assert!(k > 0.05, "g = 1e-5: the block should have landed and dissipated (fraction {k})");
+    // radius ratio 10: small grains with a few large ones
+    let mut s = pile(base, "{ min = 0.1e-3, max = 1.0e-3 }", 9.81, "");
+    let rmin = s.particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(s.particles.max_radius() / rmin > 5.0);
+    let k = dissipates(&mut s, 100_000, "radius ratio 10"); // the small grains set a 10x smaller dt
+    assert!(k > 0.05, "radius ratio 10: the block should have landed and dissipated (fraction {k})");
+}
+
+/// A hard-sphere projectile at 150 m/s (1000 sqrt(g d) for d = 2 mm) into a resting layer on a
+/// floor: afterwards no particle is below the floor and no two overlap.
+#[test]
+fn hard_sphere_projectile_does_not_tunnel() {
+    let r = 1e-3;
+    let text = format!(
+        "[simulation]\nintegrator = \"hard\"\nduration = 1.0\ndt = 1e-5\ngravity = [0.0, 0.0, -9.81]\n\n\
+         [[material]]\nname = \"m\"\ndensity = 2500.0\nrestitution = 0.6\ntangential-restitution = 0.5\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {r}\nlattice = {{ min = [-0.01, -0.01, 0.0], max = [0.01, 0.01, 0.0042], spacing = 2.1e-3 }}\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {r}\npositions = [{}]\nvelocities = [{}]\n\n[[wall]]\ntype = \"plane\"\nrestitution = 0.6\n",
+        v(V3::new(0.0005, 0.0003, 0.02)),
+        v(V3::new(0.0, 0.0, -150.0))
+    );
+    let mut s = sim(&text);
+    let n = s.particles.len();
+    for _ in 0..20 {
+        match s.steps(50) {
+            Ok(()) => {}
+            Err(StepError::TooManyCollisions { .. }) => panic!("collapse cap hit"),
+            Err(e) => panic!("{e}"),
+        }
+        let p = &s.particles;
+        for i in 0..n {
+            assert!(p.pos[i][2] >= r * (1.0 - 1e-9), "particle {i} below the floor: z = {}", p.pos[i][2]);
+            for j in i + 1..n {
+                let d = (p.pos[i] - p.pos[j]).norm();
+                assert!(d >= 2.0 * r * (1.0 - 1e-9), "particles {i} and {j} overlap: {d}");
+            }
+        }
+    }
+    let h = s.hard_counts().unwrap();
+    assert!(h.pair > 100 && h.wall > 50, "the projectile hit the bed: {h:?}");
+}
