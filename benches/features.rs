@@ -1,0 +1,66 @@
+//! What each optional feature costs per particle-step, measured side by side: the peers' settle
+//! lattice (10^4 spheres, Hooke) for 3000 steps in the collapse, with the features switched on one
+//! at a time. The engine builds one contact kernel per combination of laws (`build_kernel`), so a
+//! scene without friction runs a kernel without friction code, not a branch around it; a zero
+//! friction coefficient (`friction = 0`) must therefore cost the same as no friction key at all.
+//! Prints the minimum and median of 7 interleaved runs (on a shared machine the minimum is the
+//! better estimate of a loop's own cost) and writes docs/features.csv.
+//! Run: `cargo bench --bench features`.
+
+use dem_suite::sim;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+fn scene(material: &str, wall: &str) -> String {
+    format!(
+        "[simulation]\ndt = 1.0e-6\nduration = 1.0\ngravity = [0.0, 0.0, -9.81]\nseed = 1\n\n\
+         [[material]]\nname = \"glass\"\ndensity = 2500.0\nstiffness = 2000.0\nrestitution = 0.5\n{material}\n\n\
+         [[particles]]\nmaterial = \"glass\"\nradius = 0.5e-3\nlattice = {{ min = [0.0, 0.0, 0.0], max = [0.048, 0.03, 0.012], spacing = 1.2e-3, jitter = 0.04 }}\n\n\
+         [[wall]]\ntype = \"plane\"\n{wall}\n\
+         [[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.048, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\n\
+         [[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.0, 0.03, 0.0]\norient = [0.0, -1.0, 0.0]\n"
+    )
+}
+
+fn main() {
+    const STEPS: u64 = 3000;
+    let variants: Vec<(&str, String)> = vec![
+        ("none", scene("", "")),
+        ("friction = 0 (same kernel as none)", scene("friction = 0.0", "")),
+        ("friction", scene("friction = 0.5\ntangential-damping = 0.5", "")),
+        ("friction + rolling", scene("friction = 0.5\ntangential-damping = 0.5\nrolling-friction = 0.1", "")),
+        ("friction + rolling + twisting", scene("friction = 0.5\ntangential-damping = 0.5\nrolling-friction = 0.1\ntwisting-friction = 0.1", "")),
+        ("moving floor (oscillating)", scene("", "oscillation-amplitude = 1e-5\noscillation-frequency = 50.0")),
+    ];
+    let mut times: Vec<Vec<f64>> = vec![vec![]; variants.len()];
+    let mut n = 0;
+    for _ in 0..7 {
+        for (k, (_, text)) in variants.iter().enumerate() {
+            let mut s = sim(text);
+            n = s.particles.len();
+            s.steps(10).expect("warm-up");
+            let t0 = Instant::now();
+            s.steps(STEPS).expect("steps");
+            times[k].push(t0.elapsed().as_secs_f64() * 1e6 / (n as f64 * STEPS as f64));
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let base = min(&times[0]);
+    let mut csv = String::new();
+    let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
+    let threads = rayon::current_num_threads();
+    let _ = writeln!(csv, "# cargo bench --bench features: {n} spheres, {STEPS} steps of the settle collapse, {threads} threads, machine {host}");
+    let _ = writeln!(csv, "variant,us_per_particle_step_min,ratio_to_none_min,median,max");
+    for (k, (name, text)) in variants.iter().enumerate() {
+        let lo = min(&times[k]);
+        let m = median(&mut times[k]);
+        let kernel = sim(text).kernel_name();
+        println!("{name:36} min {lo:.4} us/particle-step  x{:.3}   median {m:.4}  ({kernel})", lo / base);
+        let _ = writeln!(csv, "{name},{lo:.5},{:.4},{m:.5},{:.5}", lo / base, times[k][times[k].len() - 1]);
+    }
+    std::fs::write(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs").join("features.csv"), csv).expect("write csv");
+}
