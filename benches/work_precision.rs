@@ -8,7 +8,8 @@
 //!   the hard-sphere impact (exact by construction) on the same axes;
 //! - `contact-duration-hooke`: the elastic contact duration against pi sqrt(mu / k);
 //! - `sliding-rolling`: a sphere sliding without spin on a floor (mu = 0.3) ends rolling at 5/7 of
-//!   its speed; error |v_f / v0 - 5/7| / (5/7);
+//!   its speed; error |<v_f> / v0 - 5/7| / (5/7), <v_f> averaged over 20 periods of the stuck
+//!   contact's tangential oscillation (a one-instant value samples its phase);
 //! - `gas-energy`: 1000 elastic frictionless spheres in a periodic box for 5 ms; error max |dE| / E,
 //!   stiff soft spheres (Hooke, e = 1) against hard spheres.
 //!
@@ -123,6 +124,9 @@ fn sliding_rolling() -> Vec<Row> {
     let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
     let z0 = R - m * g / k;
     let t_s = 2.0 * v0 / (7.0 * mu * g);
+    // once stuck, the undamped tangential spring (k_t = 2/7 k on the effective mass 2/7 m) makes v
+    // oscillate about 5/7 v0 with period 2 pi sqrt(m / k): average over 20 periods
+    let period = std::f64::consts::TAU * (m / k).sqrt();
     FRACTIONS
         .iter()
         .map(|&f| {
@@ -134,11 +138,16 @@ fn sliding_rolling() -> Vec<Row> {
                     v(V3::new(v0, 0.0, 0.0))
                 );
                 let mut s = sim(&text);
-                let steps = (3.0 * t_s / s.dt).ceil() as u64;
                 let t0 = Instant::now();
-                s.steps(steps).expect("steps");
+                s.steps((2.0 * t_s / s.dt).ceil() as u64).expect("steps");
+                let window = (20.0 * period / s.dt).round() as u64;
+                let mut sum = 0.0;
+                for _ in 0..window {
+                    s.step().expect("step");
+                    sum += s.particles.vel[0][0];
+                }
                 let t = t0.elapsed().as_secs_f64();
-                (t, (s.particles.vel[0][0] / v0 / (5.0 / 7.0) - 1.0).abs(), s.dt)
+                (t, (sum / window as f64 / v0 / (5.0 / 7.0) - 1.0).abs(), s.dt)
             });
             Row { integrator: "soft", knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error }
         })
@@ -196,18 +205,24 @@ fn main() {
         .output()
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         .unwrap_or_default();
-    let problems: Vec<(&str, &str, Vec<Row>)> = vec![
-        ("restitution-hooke", "|e_achieved/e - 1|, sphere on plane, Hooke, e = 0.5", restitution("stiffness = 1.0e4")),
-        (
-            "restitution-hertz",
-            "|e_achieved/e - 1|, sphere on plane, Hertz, e = 0.5",
-            restitution("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3"),
-        ),
-        ("contact-duration-hooke", "|t_c/(pi sqrt(m/k)) - 1|, elastic sphere on plane", contact_duration()),
-        ("sliding-rolling", "|v_f/v0 / (5/7) - 1|, sliding sphere, mu = 0.3", sliding_rolling()),
-        ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy()),
+    // `cargo bench --bench work_precision -- NAME` runs the problems whose name contains NAME
+    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let wanted = |name: &str| filter.is_empty() || filter.iter().any(|f| name.contains(f.as_str()));
+    type Problem = (&'static str, &'static str, fn() -> Vec<Row>);
+    let problems: Vec<Problem> = vec![
+        ("restitution-hooke", "|e_achieved/e - 1|, sphere on plane, Hooke, e = 0.5", || restitution("stiffness = 1.0e4")),
+        ("restitution-hertz", "|e_achieved/e - 1|, sphere on plane, Hertz, e = 0.5", || {
+            restitution("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3")
+        }),
+        ("contact-duration-hooke", "|t_c/(pi sqrt(m/k)) - 1|, elastic sphere on plane", contact_duration),
+        ("sliding-rolling", "|<v_f>/v0 / (5/7) - 1|, sliding sphere, mu = 0.3, <v_f> over 20 periods", sliding_rolling),
+        ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy),
     ];
-    for (name, what, rows) in problems {
+    for (name, what, run) in problems {
+        if !wanted(name) {
+            continue;
+        }
+        let rows = run();
         let mut csv = String::new();
         let _ = writeln!(csv, "# work precision: {name}: error = {what}");
         let _ = writeln!(csv, "# machine: {host}, {cores} cores; {date}; cargo bench --bench work_precision");
