@@ -522,7 +522,6 @@ impl Simulation {
     /// "angular_velocities" (N x 3) or "radii", "masses" (N). It changes as the simulation steps
     /// (copy it to keep a snapshot) and stays valid as long as the simulation does.
     fn view<'py>(slf: Bound<'py, Self>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        let py = slf.py();
         let (ptr, n, cols) = {
             let mut me = slf.borrow_mut();
             let p = &me.engine()?.particles;
@@ -554,7 +553,6 @@ impl Simulation {
             }
         };
         arr.call_method1("setflags", (false,))?;
-        let _ = py;
         Ok(arr)
     }
 
