@@ -18,17 +18,29 @@ cargo build --quiet --release -p dem-cli --manifest-path "$root/Cargo.toml"
 [ -f "$work/gas_$n.data" ] || python "$peers/gen_gas.py" "$n" "$work/gas_$n.data" >/dev/null
 python "$root/benches/gen_gas_toml.py" "$work/gas_$n.data" "$work/gas_$n.toml" "$steps" >/dev/null
 echo "# benches/gas.sh on $(hostname) $(date -u +%Y-%m-%dT%H:%M:%SZ) nproc=$(nproc) N=$n steps=$steps load=$(cut -d' ' -f1 /proc/loadavg)"
+results="$work/gas-results.txt"
+: > "$results"
 for r in $(seq "$reps"); do
   for coll in tree linetree; do
-    "$py" "$peers/gas_rebound.py" "$work/gas_$n.data" "$steps" 1e-5 "$coll" | grep RESULT | sed "s/^/rep=$r /"
+    "$py" "$peers/gas_rebound.py" "$work/gas_$n.data" "$steps" 1e-5 "$coll" | grep RESULT | sed "s/^/rep=$r /" | tee -a "$results"
   done
   for t in 1 2; do
     "$root/target/release/dem-cli" run "$work/gas_$n.toml" --out "$work/engine" --threads "$t" |
       awk -v r="$r" -v t="$t" '/particles,/ { for (k = 1; k <= NF; k++) if ($k == "per") us = $(k - 2) }
                              /impacts:/ { imp = $2 + $4 }
-                             END { printf "rep=%s RESULT code=dem threads=%s us_per_particle_step=%s impacts=%d\n", r, t, us, imp }'
+                             END { printf "rep=%s RESULT code=dem threads=%s us_per_particle_step=%s impacts=%d\n", r, t, us, imp }' |
+      tee -a "$results"
   done
 done
+# medians per code and the ratios to this engine on one thread
+awk '{ key = ""; us = ""
+       for (k = 1; k <= NF; k++) { split($k, a, "="); if (a[1] == "code" || a[1] == "collision" || a[1] == "threads") key = key " " $k; if (a[1] == "us_per_particle_step") us = a[2] }
+       v[key] = v[key] " " us }
+     END { for (k in v) { n = split(v[k], x, " ")
+             for (i = 2; i <= n; i++) { t = x[i] + 0; j = i - 1; while (j > 0 && x[j] + 0 > t) { x[j + 1] = x[j]; j-- } x[j + 1] = t }
+             m[k] = x[int((n + 1) / 2)] }
+           for (k in m) if (k ~ /code=dem threads=1/) base = m[k]
+           for (k in m) printf "MEDIAN%s us_per_particle_step=%.4f ratio_to_dem_1_thread=%.2f\n", k, m[k], m[k] / base }' "$results" | sort
 python - "$work/engine/gas_$n.h5" <<'PY'
 import sys, h5py
 f = h5py.File(sys.argv[1])
