@@ -3,7 +3,7 @@
 //! dropped on the top face rebounds with the material's restitution (0.5%) along the face
 //! normal, and broken files are rejected with the file, the line and the key named.
 
-use dem_core::walls::{Geometry, Motion, Wall};
+use dem_core::walls::{Geometry, Wall};
 use dem_core::V3;
 use dem_suite::{material, run_through_contact, scratch, sim, v};
 
@@ -60,18 +60,7 @@ fn closest_points_match_the_triangles() {
         .iter()
         .map(|f| {
             let p = |k: usize| V3::from(CUBE_V[f[k]]) * 0.1;
-            Wall {
-                name: "t".into(),
-                geometry: Geometry::Triangle { v1: p(1) - p(0), v2: p(2) - p(0) },
-                origin: p(0),
-                orient: V3::z(),
-                motion: Motion::default(),
-                material: None,
-                color: [0.5; 3],
-                transparency: 0.0,
-                restitution: None,
-                tangential_restitution: None,
-            }
+            Wall::new("t", Geometry::Triangle { v1: p(1) - p(0), v2: p(2) - p(0) }, p(0), V3::z())
         })
         .collect();
     for file in ["cube-ascii.stl", "cube-binary.stl", "cube.obj"] {

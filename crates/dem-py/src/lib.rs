@@ -321,12 +321,8 @@ impl Simulation {
         if radii.extract::<f64>().is_ok() {
             fixed.push(("radius", to_toml(radii, "radii")?));
         } else {
-            let r: Vec<f64> = radii.call_method0("__iter__").and_then(|_| radii.extract()).or_else(|_| {
-                radii
-                    .call_method0("tolist")
-                    .and_then(|l| l.extract())
-                    .map_err(|_| PyTypeError::new_err("radii must be a number or a sequence of N numbers"))
-            })?;
+            let as_list = if radii.hasattr("tolist")? { radii.call_method0("tolist")? } else { radii.clone() };
+            let r: Vec<f64> = as_list.extract().map_err(|_| PyTypeError::new_err("radii must be a number or a sequence of N numbers"))?;
             if r.len() != n {
                 return Err(PyValueError::new_err(format!("radii has {} entries for {n} positions", r.len())));
             }

@@ -445,7 +445,8 @@ impl HardState {
         let p = &mut *w.p;
         let frozen = &*w.frozen;
         let t_loc = &self.t_loc;
-        let disp2 = p
+        // the move, the displacement since the last build, and the first non-finite particle, in one pass
+        let (disp2, bad) = p
             .pos
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
@@ -453,7 +454,7 @@ impl HardState {
             .with_min_len(4096)
             .map(|(i, (x, v))| {
                 if p.removed[i] {
-                    return 0.0;
+                    return (0.0, usize::MAX);
                 }
                 let h = t1 - t_loc[i];
                 if frozen[i] {
@@ -463,13 +464,11 @@ impl HardState {
                     *v += g * h;
                 }
                 domain.wrap(x);
-                if x_ref.len() == t_loc.len() {
-                    domain.delta(x, &x_ref[i]).norm_squared()
-                } else {
-                    f64::INFINITY
-                }
+                let bad = if x.iter().chain(v.iter()).all(|c| c.is_finite()) { usize::MAX } else { i };
+                let d2 = if x_ref.len() == t_loc.len() { domain.delta(x, &x_ref[i]).norm_squared() } else { f64::INFINITY };
+                (d2, bad)
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| (0.0, usize::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)));
         self.t_loc.iter_mut().for_each(|t| *t = t1);
         let mut disp2 = disp2;
         // stuck particles sit exactly where their walls have carried them
@@ -487,8 +486,8 @@ impl HardState {
         }
         self.disp2 = disp2;
         times.drift += processed.elapsed().as_secs_f64();
-        if let Some(i) = (0..n).find(|&i| !(p.pos[i].iter().chain(p.vel[i].iter()).all(|x| x.is_finite()))) {
-            return Err(StepError::NonFinite { id: p.id[i], step: step + 1, time: t1, dt: t1 - t0, safe: 0.25 * (t1 - t0) });
+        if bad != usize::MAX {
+            return Err(StepError::NonFinite { id: p.id[bad], step: step + 1, time: t1, dt: t1 - t0, safe: 0.25 * (t1 - t0) });
         }
         Ok(())
     }

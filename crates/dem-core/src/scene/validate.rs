@@ -951,17 +951,8 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
         }
     }
     let v_ref = impact_speed.unwrap_or_else(|| {
-        let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max)
-            + walls.iter().map(|w| w.motion.velocity.norm() + w.motion.amplitude * std::f64::consts::TAU * w.motion.frequency).fold(0.0, f64::max);
-        let g = gravity.norm();
-        let h = if g > 0.0 {
-            let gd = gravity / g;
-            let (lo, hi) = p.pos.iter().map(|x| x.dot(&gd)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
-            (hi - lo).max(0.0) + 2.0 * p.max_radius()
-        } else {
-            0.0
-        };
-        vmax.max((2.0 * g * h).sqrt()).max(0.1)
+        let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max) + walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max);
+        vmax.max(fall_speed(p, gravity)).max(0.1)
     });
     let mut best = ContactTime { t_c: f64::INFINITY, pair: String::new() };
     let mut consider = |a: usize, b: usize, mu: f64, r_eff: f64, label: String| {
@@ -1011,15 +1002,7 @@ fn hard_auto_dt(p: &Particles, walls: &[Wall], gravity: V3, duration: f64) -> f6
     let r_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
     let v_wall = walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max);
     let v_max = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max).max(v_wall);
-    let g = gravity.norm();
-    let h = if g > 0.0 {
-        let gd = gravity / g;
-        let (lo, hi) = p.pos.iter().map(|x| x.dot(&gd)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
-        (hi - lo).max(0.0) + 2.0 * p.max_radius()
-    } else {
-        0.0
-    };
-    let v = v_max.max((2.0 * g * h).sqrt());
+    let v = v_max.max(fall_speed(p, gravity));
     if v > 0.0 && r_min.is_finite() {
         (0.1 * r_min / v).min(duration)
     } else {
@@ -1064,4 +1047,16 @@ fn separate_overlaps(p: &mut Particles, domain: &Domain, walls: &[Wall]) -> Resu
         }
     }
     Err(format!("overlaps remain after {PASSES} separation passes: the particles do not fit; lower their number or enlarge the region"))
+}
+
+/// sqrt(2 |g| H): the speed of a fall over the particles' height range H along gravity (plus a
+/// diameter); 0 without gravity.
+fn fall_speed(p: &Particles, gravity: V3) -> f64 {
+    let g = gravity.norm();
+    if g == 0.0 {
+        return 0.0;
+    }
+    let gd = gravity / g;
+    let (lo, hi) = p.pos.iter().map(|x| x.dot(&gd)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
+    (2.0 * g * ((hi - lo).max(0.0) + 2.0 * p.max_radius())).sqrt()
 }

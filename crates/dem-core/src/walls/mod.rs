@@ -236,6 +236,23 @@ impl Placed<'_> {
 }
 
 impl Wall {
+    /// A static wall of the given shape with the defaults of a scene file: no material of its
+    /// own, grey, opaque, the materials' restitution.
+    pub fn new(name: &str, geometry: Geometry, origin: V3, orient: V3) -> Wall {
+        Wall {
+            name: name.into(),
+            geometry,
+            origin,
+            orient,
+            motion: Motion::default(),
+            material: None,
+            color: [0.5; 3],
+            transparency: 0.0,
+            restitution: None,
+            tangential_restitution: None,
+        }
+    }
+
     /// What the wall does to a particle that touches it.
     pub fn mode(&self) -> WallMode {
         match self.restitution {
@@ -311,18 +328,7 @@ mod tests {
 
     #[test]
     fn plane_closest_point_from_both_sides() {
-        let w = Wall {
-            name: "floor".into(),
-            geometry: Geometry::Plane,
-            origin: V3::new(0.0, 0.0, 1.0),
-            orient: V3::new(0.0, 0.0, 1.0),
-            motion: Motion::default(),
-            material: None,
-            color: [0.5; 3],
-            transparency: 0.0,
-            restitution: None,
-            tangential_restitution: None,
-        };
+        let w = Wall::new("floor", Geometry::Plane, V3::new(0.0, 0.0, 1.0), V3::new(0.0, 0.0, 1.0));
         let above = w.closest(&V3::new(3.0, -2.0, 1.25), 0.0, 0.5).unwrap();
         assert_eq!(above.point, V3::new(3.0, -2.0, 1.0));
         assert_eq!(above.normal, V3::new(0.0, 0.0, 1.0));

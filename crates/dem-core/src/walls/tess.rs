@@ -98,21 +98,9 @@ pub fn tessellate(w: &Wall, extent: f64) -> Triangles {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::walls::Motion;
 
     fn wall(geometry: Geometry) -> Wall {
-        Wall {
-            name: "w".into(),
-            geometry,
-            origin: V3::new(1.0, 2.0, 3.0),
-            orient: V3::new(0.0, 0.6, 0.8),
-            motion: Motion::default(),
-            material: None,
-            color: [0.5; 3],
-            transparency: 0.0,
-            restitution: None,
-            tangential_restitution: None,
-        }
+        Wall::new("w", geometry, V3::new(1.0, 2.0, 3.0), V3::new(0.0, 0.6, 0.8))
     }
 
     /// Every vertex lies on the wall's surface (the closest-point distance is zero).
