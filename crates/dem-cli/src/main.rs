@@ -314,6 +314,11 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
                 us(t.particles)
             );
         }
+        if let Some(x) = &sim.extra {
+            let (intact, broken) = x.bond_counts();
+            let bonds = if x.bonds.is_some() { format!(", {intact} bonds intact, {broken} broken") } else { String::new() };
+            out!("  self-gravity, bonds, cohesion: {:.4} us per particle-step{bonds}", us(t.extra));
+        }
     }
     ExitCode::SUCCESS
 }

@@ -15,12 +15,14 @@ pub struct StageTimes {
     pub pairs: f64,
     /// Walls, per-particle sums and the closing half kick, s.
     pub particles: f64,
+    /// Force modules (self-gravity, bonds, cohesion), s.
+    pub extra: f64,
 }
 
 impl StageTimes {
     /// Total, s.
     pub fn total(&self) -> f64 {
-        self.drift + self.neighbor + self.pairs + self.particles
+        self.drift + self.neighbor + self.pairs + self.particles + self.extra
     }
 }
 
@@ -35,9 +37,11 @@ pub struct Observables {
     pub kinetic: f64,
     /// sum 1/2 I w^2, J.
     pub rotational: f64,
-    /// Gravitational energy: for uniform gravity sum -m g.r (zero at the origin), J.
+    /// Gravitational energy: for uniform gravity sum -m g.r (zero at the origin), plus the
+    /// self-gravity energy 1/2 sum m phi when `[self-gravity]` is on, J.
     pub potential: f64,
-    /// Energy in contact springs (normal, tangential, rolling, twisting), J.
+    /// Energy in contact springs (normal, tangential, rolling, twisting), bonds and cohesive
+    /// pairs (van der Waals), J.
     pub elastic: f64,
     /// Number of contacts (pairs and walls).
     pub contacts: u64,
@@ -49,6 +53,10 @@ pub struct Observables {
     pub collisions: u64,
     /// Hard spheres: impacts so far made elastic by the collapse rule.
     pub collapsed: u64,
+    /// Intact bonds.
+    pub bonds: u64,
+    /// Bonds broken so far.
+    pub broken_bonds: u64,
 }
 
 impl Observables {
@@ -71,6 +79,12 @@ impl Simulation {
         if let Some(h) = self.hard_counts() {
             o.collisions = h.pair + h.wall;
             o.collapsed = h.collapsed;
+        }
+        if let Some(x) = &self.extra {
+            let c = self.extra_ctx();
+            o.potential += x.gravity_energy(&c);
+            o.elastic += x.binding_energy(&c);
+            (o.bonds, o.broken_bonds) = x.bond_counts();
         }
         for c in self.contacts() {
             o.contacts += 1;

@@ -13,6 +13,7 @@
 pub mod contact;
 pub mod diag;
 pub mod domain;
+pub mod forces;
 pub mod hard;
 pub mod integrate;
 pub mod material;

@@ -3,6 +3,7 @@
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::diag::StageTimes;
 use crate::domain::Domain;
+use crate::forces::{Extra, ExtraCtx};
 use crate::hard::{HardCounts, HardState, World};
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
@@ -120,6 +121,8 @@ pub struct Simulation {
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// The hard-sphere integrator's state (`None` for soft-sphere runs).
     hard: Option<Box<HardState>>,
+    /// Self-gravity, bonds and cohesion (`None` when the scene uses none of them).
+    pub extra: Option<Box<Extra>>,
 }
 
 impl Simulation {
@@ -127,7 +130,7 @@ impl Simulation {
     pub fn new(scene: &Scene) -> Self {
         let kernel = build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
         let n = scene.particles.len();
-        Simulation {
+        let mut sim = Simulation {
             particles: scene.particles.clone(),
             walls: scene.walls.clone(),
             domain: scene.domain.clone(),
@@ -138,7 +141,7 @@ impl Simulation {
             time: 0.0,
             step_count: 0,
             damping_velocity: scene.damping_velocity,
-            nl: NeighborList::new(scene.skin),
+            nl: NeighborList::with_range(scene.skin, scene.extra.range()),
             kernel,
             vel_pred: vec![V3::zeros(); n],
             omega_pred: vec![V3::zeros(); n],
@@ -151,7 +154,17 @@ impl Simulation {
             stuck_list: vec![],
             pool: None,
             hard: (scene.integrator == Integrator::Hard).then(|| Box::new(HardState::new(scene.hard, scene.skin, n))),
+            extra: Extra::new(&scene.extra, n).map(Box::new),
+        };
+        if scene.extra.bonds.is_some() {
+            // the starting bonds exist from the start (the first frame's energy includes them)
+            sim.update_neighbors(f64::INFINITY);
+            if let Some(mut x) = sim.extra.take() {
+                x.start(&sim.extra_ctx());
+                sim.extra = Some(x);
+            }
         }
+        sim
     }
 
     /// The contact law combination in use.
@@ -236,6 +249,33 @@ impl Simulation {
         self.kernel.pairs(&ctx, &mut self.times);
     }
 
+    /// The force modules at the current positions (dashpots see `vel_pred`); `stretch` false
+    /// evaluates without advancing bond springs.
+    fn extra_pass(&mut self, stretch: bool) {
+        let Some(mut x) = self.extra.take() else { return };
+        let t0 = Instant::now();
+        let c = ExtraCtx { vel: &self.vel_pred, omega: &self.omega_pred, dt: if stretch { self.dt } else { 0.0 }, ..self.extra_ctx() };
+        x.compute(&c);
+        self.extra = Some(x);
+        self.times.extra += t0.elapsed().as_secs_f64();
+    }
+
+    /// What the force modules read, at the current state.
+    pub(crate) fn extra_ctx(&self) -> ExtraCtx<'_> {
+        let p = &self.particles;
+        ExtraCtx {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            radius: &p.radius,
+            mass: &p.mass,
+            removed: &p.removed,
+            domain: &self.domain,
+            nl: &self.nl,
+            dt: 0.0,
+        }
+    }
+
     /// Pass 2: walls, sums, and the integrator work of `mode`.
     fn finish_pass(&mut self, mode: Finish) -> FinishOut {
         let p = &mut self.particles;
@@ -255,6 +295,7 @@ impl Simulation {
             mode,
             predict: self.damping_velocity == DampingVelocity::Predicted,
             frozen: self.special_walls.then_some(&self.frozen[..]),
+            extra: self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..])),
         };
         let st = FinishState {
             pos: &mut p.pos,
@@ -304,6 +345,7 @@ impl Simulation {
             self.omega_pred.clone_from(&self.particles.omega);
             self.update_neighbors(f64::INFINITY);
             self.pair_pass(false);
+            self.extra_pass(false);
             self.finish_pass(Finish::None);
             self.forces_ready = true;
         }
@@ -323,6 +365,7 @@ impl Simulation {
             self.time = (self.step_count + 1) as f64 * self.dt;
             self.update_neighbors(disp2); // rebuilds only past skin/2
             self.pair_pass(true);
+            self.extra_pass(true);
             let mode = if k + 1 < n { Finish::KickDrift } else { Finish::Kick };
             let out = self.finish_pass(mode);
             self.step_count += 1;
@@ -345,13 +388,23 @@ impl Simulation {
         Ok(())
     }
 
+    /// Hard-sphere steps. With self-gravity each step is a kick-drift-kick leapfrog (Richardson
+    /// et al. 2011): half a kick of the module forces, the event-driven drift (exact parabolas in
+    /// the uniform field, impacts in time order), the forces at the new positions, half a kick.
     fn hard_steps(&mut self, n: u64) -> Result<(), StepError> {
         let Some(mut h) = self.hard.take() else {
             return Ok(());
         };
+        if self.extra.is_some() && !self.forces_ready {
+            self.vel_pred.clone_from(&self.particles.vel);
+            self.omega_pred.clone_from(&self.particles.omega);
+            self.extra_pass(false);
+            self.forces_ready = true;
+        }
         let mut res = Ok(());
         for _ in 0..n {
             let (a, b) = (self.step_count as f64 * self.dt, (self.step_count + 1) as f64 * self.dt);
+            self.extra_kick();
             let mut w = World {
                 p: &mut self.particles,
                 walls: &self.walls,
@@ -368,9 +421,31 @@ impl Simulation {
             }
             self.step_count += 1;
             self.time = b;
+            if self.extra.is_some() {
+                self.vel_pred.clone_from(&self.particles.vel);
+                self.omega_pred.clone_from(&self.particles.omega);
+                self.extra_pass(true);
+                self.extra_kick();
+            }
         }
         self.hard = Some(h);
         res
+    }
+
+    /// Half a kick of the force modules' forces and torques (hard spheres), skipping frozen
+    /// particles.
+    fn extra_kick(&mut self) {
+        let Some(x) = self.extra.as_ref() else { return };
+        let p = &mut self.particles;
+        let h = 0.5 * self.dt;
+        for i in 0..p.len() {
+            if !self.frozen[i] {
+                p.vel[i] += x.force[i] * (h / p.mass[i]);
+                p.omega[i] += x.torque[i] * (h / p.inertia[i]);
+            }
+            p.force[i] = x.force[i] + self.gravity * p.mass[i];
+            p.torque[i] = x.torque[i];
+        }
     }
 
     /// Sticks or removes the particles touching sticking or destroying walls at time `t` (their

@@ -582,8 +582,9 @@ impl Simulation {
         Ok(PyArray1::from_slice(py, &self.engine()?.particles.removed))
     }
 
-    /// Energies, J: kinetic, rotational, gravitational (-sum m g.r), elastic (contact springs),
-    /// total; and for hard spheres the impact counts.
+    /// Energies, J: kinetic, rotational, gravitational (-sum m g.r, plus self-gravity), elastic
+    /// (contact springs, bonds, van der Waals), total; the bond counts when bonds are on; and for
+    /// hard spheres the impact counts.
     fn energy<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let o = self.engine()?.observe();
         let d = PyDict::new(py);
@@ -592,6 +593,10 @@ impl Simulation {
         d.set_item("gravitational", o.potential)?;
         d.set_item("elastic", o.elastic)?;
         d.set_item("total", o.total())?;
+        if self.engine()?.extra.as_ref().is_some_and(|x| x.bonds.is_some()) {
+            d.set_item("bonds", o.bonds)?;
+            d.set_item("broken_bonds", o.broken_bonds)?;
+        }
         if self.engine()?.is_hard() {
             d.set_item("collisions", o.collisions)?;
             d.set_item("collapsed", o.collapsed)?;

@@ -90,6 +90,8 @@ pub struct FinishCtx<'a> {
     pub predict: bool,
     /// Particles the integrator leaves alone (stuck to a wall or removed), if any.
     pub frozen: Option<&'a [bool]>,
+    /// Forces and torques of the scene's force modules (self-gravity, bonds, cohesion), if any.
+    pub extra: Option<(&'a [V3], &'a [V3])>,
 }
 
 /// State pass 2 writes.
@@ -433,6 +435,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     // pairs within the block, and this particle's own pairs
                     fi += acc_f[i];
                     ti += acc_t[i];
+                    if let Some((ef, et)) = c.extra {
+                        fi += ef[i];
+                        ti += et[i];
+                    }
                     fs[a] = fi;
                     ts[a] = ti;
                     if c.mode == Finish::None || c.frozen.is_some_and(|f| f[i]) {

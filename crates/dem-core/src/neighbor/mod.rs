@@ -18,6 +18,9 @@ use crate::walls::Wall;
 pub struct NeighborList {
     /// Verlet skin, m.
     pub skin: f64,
+    /// Extra reach of non-contact forces (cohesion, bond capture), m: pairs within
+    /// s_i + s_j + range + skin are listed.
+    pub range: f64,
     /// Entries of particle i: `nbr[start[i]..start[i + 1]]`.
     pub start: Vec<u32>,
     /// Partner j of each entry (j > i).
@@ -57,6 +60,11 @@ impl NeighborList {
         NeighborList { skin, ..Default::default() }
     }
 
+    /// An empty list with the given skin that also lists pairs up to `range` apart (surfaces).
+    pub fn with_range(skin: f64, range: f64) -> Self {
+        NeighborList { skin, range, ..Default::default() }
+    }
+
     /// Positions at the last build (empty before the first).
     pub fn reference(&self) -> &[V3] {
         &self.x_ref
@@ -80,7 +88,7 @@ impl NeighborList {
     /// Rebuilds the list (walls placed at time t); returns the previous one.
     pub fn build(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, walls: &[Wall], t: f64, removed: &[bool]) -> OldList {
         let skip = removed.iter().any(|&r| r).then_some(removed);
-        let (start, nbr) = build_half_list(pos, radius, domain, self.skin, skip);
+        let (start, nbr) = build_half_list(pos, radius, domain, self.skin + self.range, skip);
         let n = pos.len();
         let placed: Vec<_> = walls.iter().map(|w| w.at(t)).collect();
         let mut wall_start = Vec::with_capacity(n + 1);

@@ -44,7 +44,7 @@ pub struct H5mdWriter {
     times: Vec<f64>,
 }
 
-const OBSERVABLES: [(&str, &str); 9] = [
+const OBSERVABLES: [(&str, &str); 11] = [
     ("kinetic_energy", "J"),
     ("rotational_energy", "J"),
     ("potential_energy", "J"),
@@ -55,6 +55,9 @@ const OBSERVABLES: [(&str, &str); 9] = [
     // hard spheres: cumulative impact counts (per frame: their differences); zero for soft spheres
     ("collision_count", ""),
     ("collapse_count", ""),
+    // `[bonds]`: intact bonds, and bonds broken so far
+    ("bond_count", ""),
+    ("broken_bond_count", ""),
 ];
 
 fn vstr(s: &str) -> VarLenUnicode {
@@ -192,6 +195,8 @@ impl H5mdWriter {
             o.particles as f64,
             o.collisions as f64,
             o.collapsed as f64,
+            o.bonds as f64,
+            o.broken_bonds as f64,
         ];
         for ((_, series), v) in self.observables.iter().zip(values) {
             series.value.resize(k + 1).map_err(err)?;

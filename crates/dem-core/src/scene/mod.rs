@@ -114,6 +114,8 @@ pub struct Scene {
     pub uses_rolling: bool,
     /// Twisting friction in use.
     pub uses_twisting: bool,
+    /// Self-gravity, bonds and cohesion.
+    pub extra: crate::forces::ExtraConfig,
 }
 
 impl Scene {

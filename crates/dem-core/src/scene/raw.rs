@@ -17,6 +17,41 @@ pub struct RawScene {
     pub wall: Vec<RawWall>,
     #[serde(default)]
     pub pair: Vec<RawPair>,
+    #[serde(rename = "self-gravity")]
+    pub self_gravity: Option<RawSelfGravity>,
+    pub bonds: Option<RawBonds>,
+    pub cohesion: Option<RawCohesion>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSelfGravity {
+    #[serde(rename = "G")]
+    pub g: Option<f64>,
+    pub theta: Option<f64>,
+    pub softening: Option<f64>,
+    pub method: Option<String>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawBonds {
+    pub form: Option<String>,
+    pub capture_distance: Option<f64>,
+    pub young_modulus: f64,
+    pub poisson_ratio: Option<f64>,
+    pub radius_ratio: Option<f64>,
+    pub damping_ratio: Option<f64>,
+    pub max_strain: f64,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawCohesion {
+    pub hamaker: Option<f64>,
+    pub min_gap: Option<f64>,
+    pub range: Option<f64>,
+    pub energy_density: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -113,7 +148,15 @@ pub struct RawRandom {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawRegion {
     #[serde(rename = "box")]
-    pub box_: RawBox,
+    pub box_: Option<RawBox>,
+    pub sphere: Option<RawSphere>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSphere {
+    pub center: [f64; 3],
+    pub radius: f64,
 }
 
 #[derive(Deserialize, Debug)]

@@ -4,6 +4,7 @@
 use super::raw::*;
 use super::{ContactTime, DampingVelocity, Format, Integrator, OutputConfig, Scene, SceneError, SceneErrors, Spans};
 use crate::domain::Domain;
+use crate::forces::{self, ExtraConfig};
 use crate::hard::HardConfig;
 use crate::material::{hooke_damping_ratio, Material, NormalLaw, Overflow, PairOverride, PairTable};
 use crate::neighbor::build_half_list;
@@ -392,28 +393,50 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             }
         }
         if let Some(r) = &p.random {
-            let lo = c.finite3(&r.region.box_.min, &key("random.region.box.min"));
-            let hi = c.finite3(&r.region.box_.max, &key("random.region.box.max"));
-            let ok = c.check(
-                (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
-                key("random.region.box.max"),
-                "the box must be wider than the largest diameter along every axis",
-            ) & c.check(r.count > 0 && r.count <= 50_000_000, key("random.count"), "must be 1 to 5e7");
-            if ok {
+            // a box, or a sphere (placed in its bounding box, kept if wholly inside)
+            let region = match (&r.region.box_, &r.region.sphere) {
+                (Some(b), None) => {
+                    let lo = c.finite3(&b.min, &key("random.region.box.min"));
+                    let hi = c.finite3(&b.max, &key("random.region.box.max"));
+                    c.check(
+                        (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
+                        key("random.region.box.max"),
+                        "the box must be wider than the largest diameter along every axis",
+                    )
+                    .then_some((lo, hi, None, "random.region.box.max"))
+                }
+                (None, Some(sp)) => {
+                    let centre = c.finite3(&sp.center, &key("random.region.sphere.center"));
+                    c.check(
+                        sp.radius.is_finite() && sp.radius > rmax,
+                        key("random.region.sphere.radius"),
+                        "must be a radius (m) larger than the largest particle radius",
+                    )
+                    .then(|| {
+                        (centre - V3::repeat(sp.radius), centre + V3::repeat(sp.radius), Some((centre, sp.radius)), "random.region.sphere.radius")
+                    })
+                }
+                _ => {
+                    c.bad(key("random.region"), "give the region as `box = { min, max }` or `sphere = { center, radius }` (one of them)");
+                    None
+                }
+            };
+            let ok = c.check(r.count > 0 && r.count <= 50_000_000, key("random.count"), "must be 1 to 5e7");
+            if let (Some((lo, hi, ball, region_key)), true) = (region, ok) {
                 let radii: Vec<f64> = (0..r.count).map(|_| draw_radius(&mut rng)).collect();
-                match place_random(&mut rng, lo, hi, &radii, &particles.pos, &particles.radius) {
+                match place_random(&mut rng, lo, hi, ball, &radii, &particles.pos, &particles.radius) {
                     Ok(v) => {
                         pos.extend(v);
                         rad.extend(radii);
                     }
                     Err(usize::MAX) => c.bad(
-                        key("random.region.box.max"),
-                        "the box spans more than 1e8 particle diameters cubed; random placement needs a box closer to the particles' size",
+                        key(region_key),
+                        "the region spans more than 1e8 particle diameters cubed; random placement needs a region closer to the particles' size",
                     ),
                     Err(placed) => c.bad(
                         key("random.count"),
                         format!(
-                            "only {placed} of {} particles fit without overlap in the box (random sequential addition, 2000 tries each); enlarge the box or lower the count",
+                            "only {placed} of {} particles fit without overlap in the region (random sequential addition, 2000 tries each); enlarge the region or lower the count",
                             r.count
                         ),
                     ),
@@ -614,16 +637,35 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         }
     }
 
+    let extra = extra_config(raw, c, hard, &domain);
+
     // contact duration and dt
     let table = PairTable::new(&materials, &overrides);
-    let contact_time = if hard {
+    let mut contact_time = if hard {
         ContactTime { t_c: f64::INFINITY, pair: "none (hard spheres)".into() }
     } else {
         shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed)
     };
+    if let (Some(b), false) = (&extra.bonds, particles.is_empty()) {
+        // a bond between the smallest, lightest particles oscillates fastest: pi / omega is its
+        // half period, the "contact duration" of a bond
+        let r_min = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let m_min = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+        let t_b = std::f64::consts::PI / forces::bonds::Bonds::new(*b, 0).max_rate2(r_min, m_min).sqrt();
+        if t_b < contact_time.t_c {
+            contact_time = ContactTime { t_c: t_b, pair: "a bond (half period)".into() };
+        }
+    }
+    // self-gravity: the automatic step also resolves the fastest orbit, a grazing one about the
+    // densest material (period 2 pi sqrt(3 / (4 pi G rho)) ~ 3 / sqrt(G rho)): 0.01 / sqrt(G rho)
+    // gives it about 300 steps. A fixed dt is the user's choice.
+    let gravity_dt = match &extra.gravity {
+        Some(g) => 0.01 / (g.g * materials.iter().map(|m| m.density).fold(0.0, f64::max)).sqrt(),
+        None => f64::INFINITY,
+    };
     let safe = contact_time.t_c / MIN_STEPS_PER_CONTACT;
     let dt = match fixed_dt {
-        _ if hard => fixed_dt.unwrap_or_else(|| hard_auto_dt(&particles, &walls, gravity, s.duration)),
+        _ if hard => fixed_dt.unwrap_or_else(|| hard_auto_dt(&particles, &walls, gravity, s.duration).min(gravity_dt)),
         Some(dt) => {
             c.check(
                 dt <= safe,
@@ -637,7 +679,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             );
             dt
         }
-        None => contact_time.t_c * dt_fraction,
+        None => (contact_time.t_c * dt_fraction).min(gravity_dt),
     };
     if !dt.is_finite() {
         c.bad("simulation.dt", "no contact can happen in this scene, so \"auto\" has no contact duration to follow; give dt in seconds");
@@ -688,7 +730,114 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         uses_friction: uses.0,
         uses_rolling: uses.1,
         uses_twisting: uses.2,
+        extra,
     })
+}
+
+/// The `[self-gravity]`, `[bonds]` and `[cohesion]` tables.
+fn extra_config(raw: &RawScene, c: &mut Ctx, hard: bool, domain: &Domain) -> ExtraConfig {
+    use forces::bonds::{BondConfig, Formation};
+    use forces::cohesion::CohesionConfig;
+    use forces::self_gravity::{GravityConfig, Method};
+    let mut out = ExtraConfig::default();
+    let positive = |c: &mut Ctx, v: f64, key: &str, what: &str| c.check(v.is_finite() && v > 0.0, key, format!("must be a positive {what}"));
+    if let Some(g) = &raw.self_gravity {
+        let cfg = GravityConfig {
+            g: g.g.unwrap_or(6.674e-11),
+            theta: g.theta.unwrap_or(0.5),
+            softening: g.softening.unwrap_or(0.0),
+            method: match g.method.as_deref().unwrap_or("tree") {
+                "tree" => Method::Tree,
+                "direct" => Method::Direct,
+                m => {
+                    c.bad("self-gravity.method", format!("\"{m}\" is not a method; valid: \"tree\" (Barnes-Hut, default), \"direct\" (every pair)"));
+                    Method::Tree
+                }
+            },
+        };
+        positive(c, cfg.g, "self-gravity.G", "gravitational constant (m^3 kg^-1 s^-2; default 6.674e-11)");
+        c.check(
+            cfg.theta > 0.0 && cfg.theta <= 1.0,
+            "self-gravity.theta",
+            "the opening angle must be in (0, 1] (0.5 is usual; smaller is more accurate)",
+        );
+        c.check(cfg.softening.is_finite() && cfg.softening >= 0.0, "self-gravity.softening", "must be a length >= 0 (m)");
+        if domain.periodic.iter().any(|&p| p) {
+            c.bad(
+                "self-gravity",
+                "self-gravity needs an open domain: periodic images (Ewald sums) are not implemented; set `domain.periodic = [false, false, false]`",
+            );
+        }
+        out.gravity = Some(cfg);
+    }
+    if let Some(b) = &raw.bonds {
+        let cfg = BondConfig {
+            form: match b.form.as_deref().unwrap_or("start") {
+                "start" => Formation::Start,
+                "contact" => Formation::Contact,
+                f => {
+                    c.bad(
+                        "bonds.form",
+                        format!(
+                            "\"{f}\" is not valid; valid: \"start\" (pairs near at the start, default), \"contact\" (also pairs that meet later)"
+                        ),
+                    );
+                    Formation::Start
+                }
+            },
+            capture: b.capture_distance.unwrap_or(0.0),
+            young: b.young_modulus,
+            poisson: b.poisson_ratio.unwrap_or(0.25),
+            radius_ratio: b.radius_ratio.unwrap_or(1.0),
+            damping_ratio: b.damping_ratio.unwrap_or(0.0),
+            max_strain: b.max_strain,
+        };
+        c.check(cfg.capture.is_finite() && cfg.capture >= 0.0, "bonds.capture-distance", "must be a surface gap >= 0 (m)");
+        positive(c, cfg.young, "bonds.young-modulus", "Young's modulus (Pa)");
+        c.check(cfg.poisson > -1.0 && cfg.poisson < 0.5, "bonds.poisson-ratio", "must be in (-1, 0.5)");
+        positive(c, cfg.radius_ratio, "bonds.radius-ratio", "ratio (bond radius / smaller particle radius)");
+        c.check(
+            cfg.damping_ratio.is_finite() && cfg.damping_ratio >= 0.0,
+            "bonds.damping-ratio",
+            "must be >= 0 (0: elastic bonds, 1: critical damping)",
+        );
+        positive(c, cfg.max_strain, "bonds.max-strain", "tensile strain (e.g. 0.01)");
+        if hard {
+            c.bad("bonds", "bonds need soft-sphere contacts: use `simulation.integrator = \"soft\"`");
+        }
+        out.bonds = Some(cfg);
+    }
+    if let Some(k) = &raw.cohesion {
+        let mut cfg = CohesionConfig::default();
+        match (k.hamaker, k.min_gap) {
+            (Some(a), Some(s_min)) => {
+                positive(c, a, "cohesion.hamaker", "Hamaker constant (J), e.g. 4.3e-20 for lunar regolith");
+                positive(c, s_min, "cohesion.min-gap", "cut-off distance (m), e.g. 4e-10");
+                let range = k.range.unwrap_or(1000.0 * s_min);
+                c.check(range.is_finite() && range > s_min, "cohesion.range", "must be a gap (m) larger than `min-gap`");
+                cfg.vdw = Some((a, s_min, range));
+            }
+            (None, None) => {
+                if k.range.is_some() {
+                    c.bad("cohesion.range", "`range` belongs to van der Waals cohesion: give `hamaker` and `min-gap` too");
+                }
+            }
+            (Some(_), None) => c.bad("cohesion.hamaker", "van der Waals cohesion needs `min-gap` (the cut-off distance, m) as well"),
+            (None, Some(_)) => c.bad("cohesion.min-gap", "van der Waals cohesion needs `hamaker` (the Hamaker constant, J) as well"),
+        }
+        if let Some(e) = k.energy_density {
+            positive(c, e, "cohesion.energy-density", "cohesion energy density (J/m^3) of the simplified JKR model");
+            cfg.sjkr = Some(e);
+        }
+        if cfg.vdw.is_none() && cfg.sjkr.is_none() {
+            c.bad("cohesion", "give `hamaker` and `min-gap` (van der Waals), or `energy-density` (simplified JKR), or both");
+        }
+        if hard {
+            c.bad("cohesion", "cohesion needs soft-sphere contacts: use `simulation.integrator = \"soft\"`");
+        }
+        out.cohesion = Some(cfg);
+    }
+    out
 }
 
 /// Wall types and the geometric keys each takes (beyond the common ones).
@@ -859,11 +1008,12 @@ fn radius_range(c: &mut Ctx, v: &toml::Value, key: &str) -> Option<(f64, f64)> {
     }
 }
 
-/// Random sequential addition of spheres with the given radii into a box, on a hash grid, around
+/// Random sequential addition of spheres with the given radii into a box (or the sphere `ball`
+/// inside it), on a hash grid, around
 /// the particles already placed (`old_pos`, `old_rad`: earlier blocks).
 /// `Err(placed)` when 2000 attempts per particle were not enough, `Err(usize::MAX)` for a box
 /// of more than 1e8 cells.
-fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64], old_pos: &[V3], old_rad: &[f64]) -> Result<Vec<V3>, usize> {
+fn place_random(rng: &mut Rng, lo: V3, hi: V3, ball: Option<(V3, f64)>, radii: &[f64], old_pos: &[V3], old_rad: &[f64]) -> Result<Vec<V3>, usize> {
     let rmax = radii.iter().chain(old_rad).cloned().fold(0.0, f64::max);
     let h = 2.0 * rmax;
     let cells: f64 = (0..3).map(|k| ((hi[k] - lo[k]) / h).floor().max(1.0)).product();
@@ -899,6 +1049,9 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, radii: &[f64], old_pos: &[V3], ol
         let mut placed = false;
         for _ in 0..2000 {
             let x = V3::new(rng.range(lo[0] + r, hi[0] - r), rng.range(lo[1] + r, hi[1] - r), rng.range(lo[2] + r, hi[2] - r));
+            if ball.is_some_and(|(c, big)| (x - c).norm() > big - r) {
+                continue;
+            }
             let cc = cell(&x);
             let mut free = true;
             'search: for dz in -1i64..=1 {

@@ -1,0 +1,162 @@
+//! Surface cohesion between particle pairs: van der Waals and simplified JKR.
+//!
+//! Van der Waals (the form Scheeres et al. 2010, Icarus 210, 968 use for asteroid regolith):
+//!   F = A R* / (48 s^2),  s = max(gap, s_min),
+//! attractive along the line of centres, with A the Hamaker constant, R* = s_p s_n / (s_p + s_n) the
+//! reduced radius, gap = |r_p - r_n| - s_p - s_n and s_min the cut-off distance (about the
+//! interatomic spacing). Touching or overlapping pairs feel the largest force, A R* / (48 s_min^2).
+//! The force acts up to gap = `range` (default 1000 s_min, where it has fallen to 1e-6 of its
+//! peak); its potential U(gap) = -A R* / 48 (1/s - 1/range) (linear in gap below s_min) is zero
+//! at the range, so the energy observable includes it.
+//!
+//! Simplified JKR (LIGGGHTS' `cohesion sjkr`): an overlapping pair is pulled together with
+//! F = k_c a_area, where a_area = pi a^2 is the area of the circle where the two spheres
+//! intersect and k_c the cohesion energy density (J/m^3). It acts only while the spheres overlap;
+//! its work is not in the energy observable.
+//!
+//! Forces are computed once per neighbour-list entry in parallel and summed per particle in
+//! entry order, as the contact forces are: results do not depend on the thread count.
+
+use crate::domain::Domain;
+use crate::neighbor::NeighborList;
+use crate::state::V3;
+use rayon::prelude::*;
+
+/// The `[cohesion]` settings.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CohesionConfig {
+    /// Van der Waals: Hamaker constant A (J), cut-off s_min (m) and range (m).
+    pub vdw: Option<(f64, f64, f64)>,
+    /// Simplified JKR cohesion energy density, J/m^3.
+    pub sjkr: Option<f64>,
+}
+
+impl CohesionConfig {
+    /// Largest surface gap at which a force acts, m (0 for SJKR alone).
+    pub fn range(&self) -> f64 {
+        self.vdw.map_or(0.0, |v| v.2)
+    }
+
+    /// Magnitude of the attraction (N, towards each other) and its potential (J) at centre distance
+    /// d between radii ri, rj; `None` out of range.
+    #[inline(always)]
+    pub fn pull(&self, d: f64, ri: f64, rj: f64) -> Option<(f64, f64)> {
+        let gap = d - ri - rj;
+        let mut out: Option<(f64, f64)> = None;
+        if let Some((a, s_min, range)) = self.vdw {
+            if gap < range {
+                let c = a * ri * rj / (ri + rj) / 48.0;
+                let s = gap.max(s_min);
+                let f = c / (s * s);
+                let u = -c * (1.0 / s - 1.0 / range) + if gap < s_min { f * (gap - s_min) } else { 0.0 };
+                out = Some((f, u));
+            }
+        }
+        if let Some(k) = self.sjkr {
+            if gap < 0.0 && d > 0.0 {
+                // radius^2 of the intersection circle of two spheres at distance d
+                let a2 = ((d * d - (ri - rj).powi(2)) * ((ri + rj).powi(2) - d * d) / (4.0 * d * d)).max(0.0);
+                let f = k * std::f64::consts::PI * a2;
+                out = Some(out.map_or((f, 0.0), |(g, u)| (g + f, u)));
+            }
+        }
+        out
+    }
+}
+
+/// Cohesion forces over the neighbour list.
+#[derive(Clone, Debug)]
+pub struct Cohesion {
+    /// Settings.
+    pub cfg: CohesionConfig,
+    out: Vec<V3>,
+}
+
+impl Cohesion {
+    /// A cohesion pass with the given settings.
+    pub fn new(cfg: CohesionConfig) -> Self {
+        Cohesion { cfg, out: vec![] }
+    }
+
+    /// Adds the cohesive forces of every listed pair to `force`.
+    pub fn add_forces(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, nl: &NeighborList, force: &mut [V3]) {
+        let n = pos.len();
+        if nl.start.len() != n + 1 {
+            return;
+        }
+        self.out.resize(nl.nbr.len(), V3::zeros());
+        let cfg = self.cfg;
+        let out = &mut self.out;
+        // one task per block of particles, each owning its entries
+        let mut tasks = Vec::new();
+        let mut rest: &mut [V3] = out;
+        const CHUNK: usize = 1024;
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let len = (nl.start[c1] - nl.start[c0]) as usize;
+            let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
+            tasks.push((c0, c1, a));
+            rest = b;
+        }
+        tasks.into_par_iter().for_each(|(c0, c1, o)| {
+            let base = nl.start[c0] as usize;
+            for i in c0..c1 {
+                for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                    let j = nl.nbr[e] as usize;
+                    let dx = domain.delta(&pos[i], &pos[j]);
+                    let d = dx.norm();
+                    o[e - base] = match cfg.pull(d, radius[i], radius[j]) {
+                        Some((f, _)) if d > 0.0 => dx * (-f / d),
+                        _ => V3::zeros(),
+                    };
+                }
+            }
+        });
+        let out = &self.out;
+        force.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, f)| {
+            for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
+                *f -= out[nl.rev_entry[r] as usize];
+            }
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                *f += out[e];
+            }
+        });
+    }
+
+    /// Potential energy of the cohesive pairs in the list, J.
+    pub fn energy(&self, pos: &[V3], radius: &[f64], domain: &Domain, nl: &NeighborList) -> f64 {
+        let n = pos.len();
+        if nl.start.len() != n + 1 {
+            return 0.0;
+        }
+        let mut u = 0.0;
+        for i in 0..n {
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                let j = nl.nbr[e] as usize;
+                if let Some((_, du)) = self.cfg.pull(domain.delta(&pos[i], &pos[j]).norm(), radius[i], radius[j]) {
+                    u += du;
+                }
+            }
+        }
+        u
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vdw_force_is_minus_the_potential_gradient() {
+        let c = CohesionConfig { vdw: Some((4.3e-20, 4e-10, 4e-7)), sjkr: None };
+        let (ri, rj) = (1e-4, 2e-4);
+        for gap in [-1e-6, 2e-10, 1e-9, 3e-8, 2e-7] {
+            let d = ri + rj + gap;
+            let h = 1e-13;
+            let (f, _) = c.pull(d, ri, rj).unwrap();
+            let du = (c.pull(d + h, ri, rj).unwrap().1 - c.pull(d - h, ri, rj).unwrap().1) / (2.0 * h);
+            assert!((du - f).abs() < 1e-5 * f, "gap {gap}: dU/dd = {du:e}, F = {f:e}");
+        }
+        assert!(c.pull(ri + rj + 4.1e-7, ri, rj).is_none());
+    }
+}
