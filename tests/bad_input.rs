@@ -226,3 +226,32 @@ fn hard_sphere_keys_are_checked() {
     );
     rejects("hybrid-not-yet", &base.replace("\"hard\"", "\"hybrid\""), &["simulation.integrator", "issue 9"]);
 }
+
+#[test]
+fn force_module_keys_are_checked() {
+    let text = format!(
+        "{GOOD}\n[self-gravity]\ntheta = 1.5\nmethod = \"fmm\"\nsoftening = -1.0\n\n[bonds]\nyoung-modulus = -1.0\nmax-strain = 0.0\nform = \"later\"\n\n[cohesion]\nhamaker = 4.3e-20\n"
+    );
+    rejects(
+        "force-modules",
+        &text,
+        &[
+            "self-gravity.theta",
+            "(0, 1]",
+            "self-gravity.method",
+            "\"direct\"",
+            "self-gravity.softening",
+            "bonds.young-modulus",
+            "bonds.max-strain",
+            "bonds.form",
+            "\"contact\"",
+            "cohesion.hamaker",
+            "min-gap",
+        ],
+    );
+    let periodic = GOOD.replace("duration = 0.001\n", "duration = 0.001\n[self-gravity]\n")
+        + "\n[domain]\nmin = [-0.01, -0.01, 0.0]\nmax = [0.01, 0.01, 0.01]\nperiodic = [true, true, false]\n";
+    rejects("gravity-periodic", &periodic, &["self-gravity", "open domain", "Ewald"]);
+    let hard_bonds = GOOD.replace("dt = \"auto\"\n", "integrator = \"hard\"\n") + "\n[bonds]\nyoung-modulus = 1e6\nmax-strain = 0.01\n";
+    rejects("hard-bonds", &hard_bonds, &["bonds", "soft-sphere"]);
+}

@@ -267,6 +267,8 @@ impl Simulation {
             pos: &p.pos,
             vel: &p.vel,
             omega: &p.omega,
+            vel_half: &p.vel,
+            omega_half: &p.omega,
             radius: &p.radius,
             mass: &p.mass,
             removed: &p.removed,
@@ -358,6 +360,7 @@ impl Simulation {
             &mut self.vel_pred,
             &mut self.omega_pred,
             self.nl.reference(),
+            self.special_walls.then_some(&self.frozen[..]),
         );
         self.times.drift += t0.elapsed().as_secs_f64();
         for k in 0..n {

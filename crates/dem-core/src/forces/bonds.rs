@@ -9,8 +9,9 @@
 //! particle is
 //!   F = -k_N (d - L0) n - C_N (u.n) n - k_T S - C_T u_T,
 //! where u is the relative velocity of the bond point (which splits d in the ratio of the radii),
-//! u_T its tangential part and S the tangential spring, stretched by u_T dt each step and kept in the
-//! tangent plane. The torques follow the contact rule M = -l (n x F_T) on each side, so momentum
+//! u_T its tangential part and S the tangential spring, kept in the tangent plane and stretched each step by
+//! the bond point's tangential motion (the half-step velocities of the leapfrog; the dashpots see
+//! the predicted full-step ones). The torques follow the contact rule M = -l (n x F_T) on each side, so momentum
 //! and angular momentum are conserved bond by bond. The bond breaks for good when its tensile strain
 //! (d - L0) / L0 exceeds `max-strain`. Bonds carry no bending or twisting moment.
 //!
@@ -108,6 +109,10 @@ pub struct BondCtx<'a> {
     pub vel: &'a [V3],
     /// Angular velocities.
     pub omega: &'a [V3],
+    /// Velocities that moved the particles (springs stretch by these).
+    pub vel_half: &'a [V3],
+    /// Angular velocities, likewise.
+    pub omega_half: &'a [V3],
     /// Radii.
     pub radius: &'a [f64],
     /// Masses.
@@ -205,14 +210,17 @@ impl Bonds {
                 let n = if d > 0.0 { dx / d } else { V3::z() };
                 let (ri, rj) = (c.radius[i], c.radius[j]);
                 let (li, lj) = (d * ri / (ri + rj), d * rj / (ri + rj));
-                let u = c.vel[i] - c.vel[j] + n.cross(&c.omega[i]) * li + n.cross(&c.omega[j]) * lj;
+                let bond_point = |v: &[V3], w: &[V3]| v[i] - v[j] + n.cross(&w[i]) * li + n.cross(&w[j]) * lj;
+                let u = bond_point(c.vel, c.omega);
                 let un = u.dot(&n);
                 let ut = u - n * un;
                 // keep the spring in the current tangent plane (its length kept), then stretch it
+                // by the motion of the bond point over the step
                 let s_len = b.s.norm();
                 let sp = b.s - n * b.s.dot(&n);
                 let sp_len = sp.norm();
-                b.s = if sp_len > 0.0 { sp * (s_len / sp_len) } else { V3::zeros() } + ut * c.dt;
+                let moved = bond_point(c.vel_half, c.omega_half);
+                b.s = if sp_len > 0.0 { sp * (s_len / sp_len) } else { V3::zeros() } + (moved - n * moved.dot(&n)) * c.dt;
                 let ft = -b.s * b.kt - ut * b.ct;
                 let f = n * (-b.kn * (d - b.l0) - b.cn * un) + ft;
                 let nxft = n.cross(&ft);

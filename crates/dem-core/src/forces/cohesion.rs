@@ -159,4 +159,19 @@ mod tests {
         }
         assert!(c.pull(ri + rj + 4.1e-7, ri, rj).is_none());
     }
+
+    #[test]
+    fn sjkr_pulls_with_the_intersection_area() {
+        // equal spheres overlapping by x: the intersection circle has a^2 = r x - x^2 / 4
+        let k = 2.0e5;
+        let c = CohesionConfig { vdw: None, sjkr: Some(k) };
+        let r = 1e-3;
+        for x in [1e-7, 1e-5, 1e-4] {
+            let (f, u) = c.pull(2.0 * r - x, r, r).unwrap();
+            let expect = k * std::f64::consts::PI * (r * x - x * x / 4.0);
+            assert!((f - expect).abs() < 1e-9 * expect, "overlap {x}: {f:e} vs {expect:e}");
+            assert_eq!(u, 0.0);
+        }
+        assert!(c.pull(2.0 * r + 1e-9, r, r).is_none(), "no pull once apart");
+    }
 }

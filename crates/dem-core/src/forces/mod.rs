@@ -43,8 +43,15 @@ pub struct ExtraCtx<'a> {
     pub pos: &'a [V3],
     /// Velocities seen by dashpots.
     pub vel: &'a [V3],
-    /// Angular velocities.
+    /// Angular velocities seen by dashpots.
     pub omega: &'a [V3],
+    /// Velocities that moved the particles to `pos` (the leapfrog's half-step ones): springs
+    /// stretch by these, so a spring's stretch matches the motion and elastic bonds dissipate
+    /// nothing (stretching by the dashpot velocities would add a damping ratio of about
+    /// omega dt / 4).
+    pub vel_half: &'a [V3],
+    /// Angular velocities, likewise.
+    pub omega_half: &'a [V3],
     /// Radii.
     pub radius: &'a [f64],
     /// Masses.
@@ -60,7 +67,18 @@ pub struct ExtraCtx<'a> {
 }
 
 fn bond_ctx<'a>(c: &ExtraCtx<'a>) -> BondCtx<'a> {
-    BondCtx { pos: c.pos, vel: c.vel, omega: c.omega, radius: c.radius, mass: c.mass, removed: c.removed, domain: c.domain, dt: c.dt }
+    BondCtx {
+        pos: c.pos,
+        vel: c.vel,
+        omega: c.omega,
+        vel_half: c.vel_half,
+        omega_half: c.omega_half,
+        radius: c.radius,
+        mass: c.mass,
+        removed: c.removed,
+        domain: c.domain,
+        dt: c.dt,
+    }
 }
 
 /// The switched-on force modules and their per-particle sums.

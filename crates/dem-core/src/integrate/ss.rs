@@ -35,8 +35,19 @@ pub fn open_step(x: &mut V3, v: &mut V3, w: &mut V3, vp: &mut V3, wp: &mut V3, d
 /// First half kick and drift; fills the predicted velocities `vp`, `wp` used by the force pass.
 /// Returns the largest speed among `vp` and the largest squared displacement from `x_ref` (the
 /// positions at the last neighbour build; infinite when it does not match), so the rebuild test
-/// needs no pass of its own.
-pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp: &mut [V3], wp: &mut [V3], x_ref: &[V3]) -> (f64, f64) {
+/// needs no pass of its own. Particles flagged in `frozen` (stuck to a wall) drift with their
+/// wall's velocity and take no kick, as in the fused pass.
+#[allow(clippy::too_many_arguments)]
+pub fn kick_drift(
+    p: &mut Particles,
+    dt: f64,
+    domain: &Domain,
+    predict: bool,
+    vp: &mut [V3],
+    wp: &mut [V3],
+    x_ref: &[V3],
+    frozen: Option<&[bool]>,
+) -> (f64, f64) {
     let have_ref = x_ref.len() == p.pos.len();
     let h = 0.5 * dt;
     let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
@@ -50,8 +61,9 @@ pub fn kick_drift(p: &mut Particles, dt: f64, domain: &Domain, predict: bool, vp
         .enumerate()
         .with_min_len(MIN_LEN)
         .map(|(i, ((((x, v), w), vp), wp))| {
-            let dv = force[i] * (h / mass[i]);
-            let dw = torque[i] * (h / inertia[i]);
+            let still = frozen.is_some_and(|f| f[i]);
+            let dv = if still { V3::zeros() } else { force[i] * (h / mass[i]) };
+            let dw = if still { V3::zeros() } else { torque[i] * (h / inertia[i]) };
             open_step(x, v, w, vp, wp, dv, dw, dt, domain, predict);
             let disp2 = if have_ref { domain.delta(x, &x_ref[i]).norm_squared() } else { f64::INFINITY };
             (vp.norm_squared(), disp2)
