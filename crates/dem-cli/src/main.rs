@@ -65,6 +65,10 @@ enum Command {
         /// Print a TIMING line (step, cumulative stepping seconds) at every frame, for benchmarks.
         #[arg(long)]
         timing: bool,
+        /// Continue from the newest checkpoint in the output directory (bit-identical to a run
+        /// that was never stopped).
+        #[arg(long)]
+        resume: bool,
     },
     /// Write a POV-Ray scene of a frame of a run (and render it to PNG when povray is installed).
     Render {
@@ -118,7 +122,7 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { scene, out, set, threads, quiet, timing } => run(&scene, out, &set, threads, quiet, timing),
+        Command::Run { scene, out, set, threads, quiet, timing, resume } => run(&scene, out, &set, threads, &RunFlags { quiet, timing, resume }),
         Command::Render { run, frame, all, out, camera, look_at, width, height, no_png } => {
             render::render(&render::Options { run, frame, all, out, camera, look_at, width, height, png: !no_png })
         }
@@ -167,7 +171,14 @@ fn print_check(s: &Scene) {
     out!("memory (est.)    {:.1} MB", s.estimated_memory(sim.history_bytes()) as f64 / 1e6);
 }
 
-fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, quiet: bool, timing: bool) -> ExitCode {
+/// Switches of `dem-cli run`.
+struct RunFlags {
+    quiet: bool,
+    timing: bool,
+    resume: bool,
+}
+
+fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>, flags: &RunFlags) -> ExitCode {
     if threads == Some(0) {
         err!("error: --threads must be at least 1");
         return ExitCode::from(2);
@@ -180,10 +191,48 @@ fn run(path: &Path, out: Option<PathBuf>, set: &[String], threads: Option<usize>
         }
     };
     // The whole run lives on the pool, so parallel loops start without waking another thread.
-    pool.install(|| run_on_pool(path, out, set, quiet, timing))
+    pool.install(|| run_on_pool(path, out, set, flags))
 }
 
-fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, timing: bool) -> ExitCode {
+/// Wall-clock time between automatic checkpoints (no `checkpoint-interval` in the scene).
+const AUTO_CHECKPOINT: Duration = Duration::from_secs(120);
+
+/// Bytes free for an unprivileged writer on the file system holding `dir`.
+fn free_bytes(dir: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a valid NUL-terminated path and `st` a writable statvfs.
+    let rc = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
+    (rc == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+}
+
+/// Before a run: the output directory exists and is writable, and has room for the trajectory.
+fn preflight(dir: &Path, scene: &Scene) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the output directory {}: {e}", dir.display()))?;
+    let probe = dir.join(".dem-write-test");
+    std::fs::write(&probe, b"dem").map_err(|e| format!("the output directory {} is not writable: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    let frames = (scene.duration / scene.output.interval).floor() + 2.0;
+    // position, velocity, spin (3 x 3 doubles) and the removed flag per particle and frame
+    let need = frames * scene.particles.len() as f64 * 73.0 * if scene.output.formats.len() > 1 { 1.5 } else { 1.0 };
+    if let Some(free) = free_bytes(dir) {
+        if need > free as f64 {
+            return Err(format!(
+                "the output needs about {:.1} MB ({} frames of {} particles) but {} has {:.1} MB free; free some space, choose another --out, or raise `output.interval`",
+                need / 1e6,
+                frames,
+                scene.particles.len(),
+                dir.display(),
+                free as f64 / 1e6
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFlags) -> ExitCode {
+    let (quiet, timing) = (flags.quiet, flags.timing);
     let scene = match Scene::load(path, set) {
         Ok(s) => s,
         Err(e) => {
@@ -193,28 +242,75 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
     };
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&stem));
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        err!("error: cannot create the output directory {}: {e}", dir.display());
+    if let Err(e) = preflight(&dir, &scene) {
+        err!("error: {e}");
         return ExitCode::from(2);
     }
     let h5 = dir.join(format!("{stem}.h5"));
+    let ckpt = dir.join(format!("{stem}.ckpt"));
     let mut sim = Simulation::new(&scene);
-    let mut writer = match H5mdWriter::create(&h5, &sim, &scene.source, &scene.file) {
-        Ok(w) => w,
-        Err(e) => {
-            err!("error: cannot write the output: {e}");
-            return ExitCode::from(1);
+    let mut fresh = true;
+    let mut writer = if flags.resume {
+        let bytes = match std::fs::read(&ckpt) {
+            Ok(b) => b,
+            Err(e) => {
+                err!("error: cannot resume: no checkpoint {} ({e}); run without --resume to start afresh", ckpt.display());
+                return ExitCode::from(2);
+            }
+        };
+        if let Err(e) = sim.restore(&bytes, &scene.source) {
+            err!("error: cannot resume from {}: {e}", ckpt.display());
+            return ExitCode::from(2);
+        }
+        match H5mdWriter::open_append(&h5, &sim, sim.step_count) {
+            Ok(w) => {
+                fresh = false;
+                w
+            }
+            Err(e) => {
+                // keep the unreadable file aside; the new one starts at the checkpoint
+                let aside = dir.join(format!("{stem}.unreadable-{}.h5", std::process::id()));
+                if h5.exists() && std::fs::rename(&h5, &aside).is_ok() {
+                    err!(
+                        "warning: the trajectory could not be reopened ({e}); kept it as {} and started a new one at the checkpoint",
+                        aside.display()
+                    );
+                }
+                match H5mdWriter::create(&h5, &sim, &scene.source, &scene.file) {
+                    Ok(w) => w,
+                    Err(e) => {
+                        err!("error: cannot write the output: {e}");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+        }
+    } else {
+        match H5mdWriter::create(&h5, &sim, &scene.source, &scene.file) {
+            Ok(w) => w,
+            Err(e) => {
+                err!("error: cannot write the output: {e}");
+                return ExitCode::from(2);
+            }
         }
     };
     let mut mcap = None;
     if scene.output.formats.contains(&Format::Mcap) {
-        match McapWriter::create(&dir.join(format!("{stem}.mcap")), &sim, scene.output.color_by) {
+        // an MCAP file cannot be reopened for appending: a resumed run writes its own
+        let name = if flags.resume { format!("{stem}.from-step-{}.mcap", sim.step_count) } else { format!("{stem}.mcap") };
+        match McapWriter::create(&dir.join(name), &sim, scene.output.color_by) {
             Ok(w) => mcap = Some(w),
             Err(e) => {
                 err!("error: cannot write the output: {e}");
-                return ExitCode::from(1);
+                return ExitCode::from(2);
             }
         }
+    }
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // SIGINT, SIGTERM, SIGHUP: finish the current frame, write a checkpoint, stop
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
     }
     let total = (scene.duration / scene.dt).round() as u64;
     let bar = if quiet || !std::io::stderr().is_terminal() {
@@ -225,6 +321,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
             ProgressStyle::with_template("{bar:30} t = {msg} s  {human_pos}/{human_len} steps  {per_sec}  ETA {eta}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
+        b.set_position(sim.step_count);
         b
     };
     let mut stepping = Duration::ZERO;
@@ -233,15 +330,30 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         w.write_frame(sim, &o)?;
         m.as_mut().map_or(Ok(()), |m| m.write_frame(sim, &o))
     };
-    if let Err(e) = write(&mut writer, &mut mcap, &sim) {
-        err!("error: {e}");
-        return ExitCode::from(1);
+    let checkpoint = |sim: &Simulation| {
+        dem_core::checkpoint::write_atomic(&ckpt, &sim.checkpoint(&scene.source))
+            .map_err(|e| format!("cannot write the checkpoint {}: {e}", ckpt.display()))
+    };
+    if fresh {
+        if let Err(e) = write(&mut writer, &mut mcap, &sim) {
+            err!("error: {e}");
+            return ExitCode::from(1);
+        }
     }
-    // Frame k is written at step round(k interval / dt), and the last state always.
+    // Frame k is written at step round(k interval / dt), and the last state always; checkpoints
+    // every `checkpoint-interval` (cut into the steps, which changes no result) or, without one,
+    // at the first frame after each AUTO_CHECKPOINT of run time.
     let frame_step = |k: u64| ((k as f64 * scene.output.interval / scene.dt).round() as u64).max(k);
+    let ckpt_every = scene.output.checkpoint_interval.map(|t| ((t / scene.dt).round() as u64).max(1));
+    let mut next_ckpt = ckpt_every.map(|c| (sim.step_count / c + 1) * c);
+    let mut last_ckpt = Instant::now();
     let mut next = 1u64;
+    while frame_step(next) <= sim.step_count {
+        next += 1;
+    }
+    let steps_done = sim.step_count;
     while sim.step_count < total {
-        let target = frame_step(next).min(total);
+        let target = frame_step(next).min(total).min(next_ckpt.unwrap_or(u64::MAX));
         let t0 = Instant::now();
         let res = sim.steps(target - sim.step_count);
         stepping += t0.elapsed();
@@ -252,16 +364,49 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
             err!("{} frames were written to {} before the failure", writer.frames(), h5.display());
             return ExitCode::from(1);
         }
+        let at_frame = sim.step_count >= frame_step(next) || sim.step_count == total;
         while frame_step(next) <= sim.step_count {
             next += 1;
         }
-        if timing {
-            err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
+        if at_frame {
+            if timing {
+                err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
+            }
+            if let Err(e) = write(&mut writer, &mut mcap, &sim) {
+                bar.abandon();
+                err!("error: {e}");
+                err!("the frames written before it are kept in {}", h5.display());
+                return ExitCode::from(1);
+            }
         }
-        if let Err(e) = write(&mut writer, &mut mcap, &sim) {
+        let stopping = stop.load(std::sync::atomic::Ordering::SeqCst) && at_frame;
+        let due = next_ckpt == Some(sim.step_count) || (ckpt_every.is_none() && at_frame && last_ckpt.elapsed() >= AUTO_CHECKPOINT);
+        if due || stopping {
+            if let Err(e) = checkpoint(&sim) {
+                bar.abandon();
+                err!("error: {e}");
+                return ExitCode::from(1);
+            }
+            last_ckpt = Instant::now();
+            if let (Some(c), Some(n)) = (ckpt_every, next_ckpt.as_mut()) {
+                while *n <= sim.step_count {
+                    *n += c;
+                }
+            }
+        }
+        if stopping {
             bar.abandon();
-            err!("error: {e}");
-            return ExitCode::from(1);
+            let _ = mcap.as_mut().map(|m| m.finish());
+            err!(
+                "stopped by a signal at t = {:.6e} s (step {}): {} frames in {}, checkpoint {}; continue with `dem-cli run {} --resume`",
+                sim.time,
+                sim.step_count,
+                writer.frames(),
+                h5.display(),
+                ckpt.display(),
+                path.display()
+            );
+            return ExitCode::from(130);
         }
         bar.set_position(sim.step_count);
         bar.set_message(format!("{:.4e}", sim.time));
@@ -272,7 +417,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], quiet: bool, t
         return ExitCode::from(1);
     }
     if !quiet {
-        let ps = (sim.particles.len() as f64 * total as f64).max(1.0);
+        let ps = (sim.particles.len() as f64 * (total - steps_done) as f64).max(1.0);
         out!(
             "{}: {} particles, {} steps (t = {:.4e} s) in {:.2} s stepping, {:.4} us per particle-step, {} threads; {} frames -> {}",
             scene.file,

@@ -10,6 +10,7 @@
 //! 5. second half kick, and a finiteness check that names the particle.
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod contact;
 pub mod diag;
 pub mod domain;

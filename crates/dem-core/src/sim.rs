@@ -114,9 +114,9 @@ pub struct Simulation {
     /// True when some wall sticks or removes particles.
     special_walls: bool,
     /// Particles the integrator leaves alone (stuck or removed).
-    frozen: Vec<bool>,
-    stuck: Vec<Option<Stuck>>,
-    stuck_list: Vec<usize>,
+    pub(crate) frozen: Vec<bool>,
+    pub(crate) stuck: Vec<Option<Stuck>>,
+    pub(crate) stuck_list: Vec<usize>,
     /// Worker pool for callers outside any rayon pool (tests, Python), built on first use.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// The hard-sphere integrator's state (`None` for soft-sphere runs).
@@ -207,6 +207,35 @@ impl Simulation {
         if let Some(h) = self.hard.as_mut() {
             h.invalidate();
         }
+    }
+
+    /// Contact history of the current list (for checkpoints).
+    pub(crate) fn save_history(&self) -> Vec<crate::contact::HistoryRecord> {
+        if self.hard.is_some() {
+            return vec![];
+        }
+        self.kernel.save_history(&self.nl)
+    }
+
+    /// Restores the hard-sphere counters (pair, wall, collapsed, resyncs).
+    pub(crate) fn set_hard_counts(&mut self, c: [u64; 4]) {
+        if let Some(h) = self.hard.as_mut() {
+            h.counts = HardCounts { pair: c[0], wall: c[1], collapsed: c[2], resyncs: c[3] };
+        }
+    }
+
+    /// After a restore: rebuilds the neighbour list, puts the saved contact history on it, and
+    /// takes the restored forces as those of the current state.
+    pub(crate) fn resume_with_history(&mut self, hist: &[crate::contact::HistoryRecord]) {
+        if let Some(h) = self.hard.as_mut() {
+            h.invalidate();
+        } else {
+            self.v_max = 0.0;
+            let p = &self.particles;
+            self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
+            self.kernel.load_history(&self.nl, hist);
+        }
+        self.forces_ready = true;
     }
 
     /// True for a hard-sphere run.

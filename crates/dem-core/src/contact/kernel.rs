@@ -168,6 +168,40 @@ pub trait StepKernel: Send + Sync {
     fn describe(&self) -> String;
     /// Bytes of history per pair entry.
     fn history_bytes(&self) -> usize;
+    /// The history of every listed pair and wall candidate, as (i, j or wall, wall?, touching?,
+    /// numbers), for checkpoints; empty when the laws keep none.
+    fn save_history(&self, nl: &NeighborList) -> Vec<HistoryRecord>;
+    /// Restores saved history onto a freshly built list (entries absent from `records` start
+    /// fresh).
+    fn load_history(&mut self, nl: &NeighborList, records: &[HistoryRecord]);
+}
+
+/// One pair's or wall contact's saved history.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HistoryRecord {
+    /// Particle slot.
+    pub i: u32,
+    /// Partner slot, or wall index.
+    pub j: u32,
+    /// A wall contact.
+    pub wall: bool,
+    /// The wall contact was touching (its history is reset when it ends).
+    pub touching: bool,
+    /// The history's numbers.
+    pub values: Vec<f64>,
+}
+
+fn put_hist<T: Tangential, R: Rolling, W: Twisting>(h: &Hist<T, R, W>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(<T::History as Flat>::LEN + <R::History as Flat>::LEN + <W::History as Flat>::LEN);
+    h.0.put(&mut v);
+    h.1.put(&mut v);
+    h.2.put(&mut v);
+    v
+}
+
+fn get_hist<T: Tangential, R: Rolling, W: Twisting>(v: &[f64]) -> Hist<T, R, W> {
+    let (a, b) = (<T::History as Flat>::LEN, <R::History as Flat>::LEN);
+    (T::History::get(&v[..a]), R::History::get(&v[a..a + b]), W::History::get(&v[a + b..]))
 }
 
 #[derive(Clone, Copy, Default)]
@@ -530,6 +564,59 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 
     fn history_bytes(&self) -> usize {
         std::mem::size_of::<Hist<T, R, W>>()
+    }
+
+    fn save_history(&self, nl: &NeighborList) -> Vec<HistoryRecord> {
+        if std::mem::size_of::<Hist<T, R, W>>() == 0 || nl.start.is_empty() {
+            return vec![];
+        }
+        let zero = put_hist::<T, R, W>(&Default::default());
+        let mut out = Vec::new();
+        for i in 0..nl.start.len() - 1 {
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                if let Some(h) = self.pair_hist.get(e) {
+                    let values = put_hist::<T, R, W>(h);
+                    if values != zero {
+                        out.push(HistoryRecord { i: i as u32, j: nl.nbr[e], wall: false, touching: true, values });
+                    }
+                }
+            }
+            for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                if let Some(h) = self.wall_hist.get(g) {
+                    let values = put_hist::<T, R, W>(h);
+                    let touching = self.wall_touch.get(g).copied().unwrap_or(false);
+                    if values != zero || touching {
+                        out.push(HistoryRecord { i: i as u32, j: nl.wall_ids[g], wall: true, touching, values });
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn load_history(&mut self, nl: &NeighborList, records: &[HistoryRecord]) {
+        let n = nl.start.len().saturating_sub(1);
+        self.pair_hist = vec![Default::default(); nl.nbr.len()];
+        self.wall_hist = vec![Default::default(); nl.wall_ids.len()];
+        self.wall_touch = vec![false; nl.wall_ids.len()];
+        self.pair_out.clear();
+        self.touch.clear();
+        let width = <T::History as Flat>::LEN + <R::History as Flat>::LEN + <W::History as Flat>::LEN;
+        for r in records.iter().filter(|r| (r.i as usize) < n && r.values.len() == width) {
+            let i = r.i as usize;
+            if r.wall {
+                let slots = nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize;
+                if let Some(g) = slots.clone().find(|&g| nl.wall_ids[g] == r.j) {
+                    self.wall_hist[g] = get_hist::<T, R, W>(&r.values);
+                    self.wall_touch[g] = r.touching;
+                }
+            } else {
+                let entries = nl.start[i] as usize..nl.start[i + 1] as usize;
+                if let Ok(k) = nl.nbr[entries.clone()].binary_search(&r.j) {
+                    self.pair_hist[entries.start + k] = get_hist::<T, R, W>(&r.values);
+                }
+            }
+        }
     }
 }
 

@@ -164,7 +164,7 @@ pub struct Off;
 /// A tangential force law.
 pub trait Tangential: Copy + Send + Sync + 'static {
     /// Per-contact history (`()` when stateless).
-    type History: Default + Copy + Send + Sync + std::fmt::Debug;
+    type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Tangential force on p for tangential relative velocity `u_t`.
     fn force(&self, g: &Geom, u_t: V3, nf: &NormalOut, h: &mut Self::History, p: &PairParams) -> V3;
     /// Elastic energy in the spring, J.
@@ -234,7 +234,7 @@ impl Tangential for TangentialSpring {
 /// A rolling-resistance law: torque on p.
 pub trait Rolling: Copy + Send + Sync + 'static {
     /// Per-contact history.
-    type History: Default + Copy + Send + Sync + std::fmt::Debug;
+    type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Rolling torque on p (minus it acts on n).
     fn torque(&self, g: &Geom, nf: &NormalOut, h: &mut Self::History, p: &PairParams) -> V3;
     /// Elastic energy, J.
@@ -284,7 +284,7 @@ impl Rolling for RollingSpring {
 /// A twisting-resistance law: torque on p about n.
 pub trait Twisting: Copy + Send + Sync + 'static {
     /// Per-contact history.
-    type History: Default + Copy + Send + Sync + std::fmt::Debug;
+    type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Twisting torque on p (minus it acts on n).
     fn torque(&self, g: &Geom, nf: &NormalOut, h: &mut Self::History, p: &PairParams) -> V3;
     /// Elastic energy, J.
@@ -323,5 +323,41 @@ impl Twisting for TwistingSpring {
     }
     fn energy(&self, phi: &f64, g: &Geom, nf: &NormalOut, p: &PairParams) -> f64 {
         0.5 * 2.25 * p.mu_t * p.mu_t * g.r_eff * g.r_eff * nf.k_n * phi * phi
+    }
+}
+
+/// Contact history as plain numbers, for checkpoints.
+pub trait Flat: Sized {
+    /// Numbers per value.
+    const LEN: usize;
+    /// Appends the value's numbers.
+    fn put(&self, out: &mut Vec<f64>);
+    /// Reads a value back from `LEN` numbers.
+    fn get(src: &[f64]) -> Self;
+}
+
+impl Flat for () {
+    const LEN: usize = 0;
+    fn put(&self, _: &mut Vec<f64>) {}
+    fn get(_: &[f64]) -> Self {}
+}
+
+impl Flat for f64 {
+    const LEN: usize = 1;
+    fn put(&self, out: &mut Vec<f64>) {
+        out.push(*self);
+    }
+    fn get(src: &[f64]) -> Self {
+        src[0]
+    }
+}
+
+impl Flat for V3 {
+    const LEN: usize = 3;
+    fn put(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(self.as_slice());
+    }
+    fn get(src: &[f64]) -> Self {
+        V3::new(src[0], src[1], src[2])
     }
 }

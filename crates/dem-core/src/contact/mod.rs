@@ -7,8 +7,8 @@
 mod kernel;
 mod laws;
 
-pub use kernel::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
+pub use kernel::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, HistoryRecord, StepKernel};
 pub use laws::{
-    hertz_damping_alpha, hertz_restitution, Geom, Hertz, Hooke, Normal, NormalOut, Off, Rolling, RollingSpring, Tangential, TangentialSpring,
+    hertz_damping_alpha, hertz_restitution, Flat, Geom, Hertz, Hooke, Normal, NormalOut, Off, Rolling, RollingSpring, Tangential, TangentialSpring,
     Twisting, TwistingSpring,
 };

@@ -260,6 +260,42 @@ impl Bonds {
             .sum()
     }
 
+    /// Appends the bonds to a checkpoint.
+    pub(crate) fn encode(&self, e: &mut crate::checkpoint::Enc) {
+        e.u64(self.broken);
+        e.u64(self.list.len() as u64);
+        for b in &self.list {
+            e.u64(b.i as u64);
+            e.u64(b.j as u64);
+            for x in [b.l0, b.kn, b.kt, b.cn, b.ct] {
+                e.f64(x);
+            }
+            e.v3(&b.s);
+            e.flag(b.broken);
+        }
+    }
+
+    /// Reads the bonds of a checkpoint for n particles.
+    pub(crate) fn decode(&mut self, d: &mut crate::checkpoint::Dec, n: usize) -> Result<(), String> {
+        self.broken = d.u64()?;
+        let m = d.count(16 + 8 * 8 + 1)?;
+        self.list.clear();
+        self.of = vec![vec![]; n];
+        for k in 0..m {
+            let (i, j) = (d.u64()? as usize, d.u64()? as usize);
+            if i >= n || j >= n {
+                return Err(format!("bond {k} joins particles {i} and {j}, beyond the scene's {n}"));
+            }
+            let (l0, kn, kt, cn, ct) = (d.f64()?, d.f64()?, d.f64()?, d.f64()?, d.f64()?);
+            let s = d.v3()?;
+            let broken = d.flag()?;
+            self.list.push(Bond { i: i as u32, j: j as u32, l0, kn, kt, cn, ct, s, broken });
+            self.of[i].push(k as u32);
+            self.of[j].push(k as u32);
+        }
+        Ok(())
+    }
+
     /// Largest (k_N / mu) of any bond the configuration can form between the given particles'
     /// smallest pair (used by the automatic time step), 1/s^2.
     pub fn max_rate2(&self, r_min: f64, m_min: f64) -> f64 {

@@ -214,6 +214,48 @@ impl H5mdWriter {
     pub fn frames(&self) -> usize {
         self.frames
     }
+
+    /// Reopens a file this writer made, to go on from a checkpoint at step `upto`: frames after
+    /// that step (written after the checkpoint, or left incomplete by a kill) are cut off, and
+    /// the next frame is appended after the last one kept.
+    pub fn open_append(path: &Path, sim: &Simulation, upto: u64) -> Result<Self, OutputError> {
+        let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
+        let file = hdf5::File::open_rw(path).map_err(err)?;
+        let all = file.group("particles/all").map_err(err)?;
+        let series = |g: &hdf5::Group| -> Result<Series, OutputError> {
+            Ok(Series { step: g.dataset("step").map_err(err)?, time: g.dataset("time").map_err(err)?, value: g.dataset("value").map_err(err)? })
+        };
+        let position = series(&all.group("position").map_err(err)?)?;
+        let velocity = series(&all.group("velocity").map_err(err)?)?;
+        let angular_velocity = series(&all.group("angular_velocity").map_err(err)?)?;
+        let removed = series(&all.group("removed").map_err(err)?)?;
+        let obs = file.group("observables").map_err(err)?;
+        let mut observables = Vec::new();
+        for (name, _) in OBSERVABLES {
+            observables.push((name, series(&obs.group(name).map_err(err)?)?));
+        }
+        let n = position.value.shape().get(1).copied().unwrap_or(0);
+        if n != sim.particles.len() {
+            return Err(OutputError { path: path.to_path_buf(), message: format!("holds {n} particles, the scene {}", sim.particles.len()) });
+        }
+        // frames complete in every series, up to the checkpoint's step
+        let mut keep = usize::MAX;
+        for s in [&position, &velocity, &angular_velocity, &removed].into_iter().chain(observables.iter().map(|o| &o.1)) {
+            let steps: Vec<i64> = s.step.read_raw().map_err(err)?;
+            let frames = s.value.shape().first().copied().unwrap_or(0).min(s.time.shape().first().copied().unwrap_or(0));
+            keep = keep.min(steps.iter().take(frames).take_while(|&&k| k >= 0 && k as u64 <= upto).count());
+        }
+        for s in [&position, &velocity, &angular_velocity, &removed].into_iter().chain(observables.iter().map(|o| &o.1)) {
+            s.step.resize(keep).map_err(err)?;
+            s.time.resize(keep).map_err(err)?;
+            let mut shape = s.value.shape();
+            shape[0] = keep;
+            s.value.resize(shape).map_err(err)?;
+        }
+        let times: Vec<f64> = position.time.read_raw().map_err(err)?;
+        file.flush().map_err(err)?;
+        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: keep, position, velocity, angular_velocity, removed, observables, times })
+    }
 }
 
 fn append(s: &Series, k: usize, step: u64, time: f64) -> hdf5::Result<()> {

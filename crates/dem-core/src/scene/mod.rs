@@ -54,6 +54,8 @@ pub struct OutputConfig {
     pub formats: Vec<Format>,
     /// Particle colours in viewers.
     pub color_by: crate::output::ColorBy,
+    /// Simulated seconds between checkpoints; `None`: one every 2 minutes of run time.
+    pub checkpoint_interval: Option<f64>,
 }
 
 /// Shortest contact duration among the scene's pairs, and which pair it is.

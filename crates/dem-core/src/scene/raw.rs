@@ -87,6 +87,7 @@ pub struct RawOutput {
     pub interval: Option<f64>,
     pub formats: Option<Vec<String>>,
     pub color_by: Option<String>,
+    pub checkpoint_interval: Option<f64>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -552,6 +552,14 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     // output
     let interval = raw.output.as_ref().and_then(|o| o.interval).unwrap_or(if s.duration > 0.0 { s.duration / 100.0 } else { 1.0 });
     c.check(interval.is_finite() && interval > 0.0, "output.interval", "must be a positive number of simulated seconds");
+    let checkpoint_interval = raw.output.as_ref().and_then(|o| o.checkpoint_interval);
+    if let Some(v) = checkpoint_interval {
+        c.check(
+            v.is_finite() && v > 0.0,
+            "output.checkpoint-interval",
+            "must be a positive number of simulated seconds (leave it out for a checkpoint every 2 minutes of run time)",
+        );
+    }
     let mut formats = Vec::new();
     for (k, f) in raw.output.as_ref().and_then(|o| o.formats.clone()).unwrap_or_else(|| vec!["hdf5".into()]).iter().enumerate() {
         match f.as_str() {
@@ -717,7 +725,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         overflow,
         damping_velocity,
         domain,
-        output: OutputConfig { interval, formats, color_by },
+        output: OutputConfig { interval, formats, color_by, checkpoint_interval },
         materials,
         overrides,
         particles,
