@@ -90,3 +90,23 @@ fn cli_output_is_bit_identical_for_1_and_2_threads() {
     }
     assert!(frames[0] == frames[1], "HDF5 trajectories differ between --threads 1 and --threads 2");
 }
+
+/// The force modules too: self-gravity (tree), bonds formed on contact and van der Waals
+/// cohesion give the same bits with 1 and 2 threads.
+#[test]
+fn force_modules_are_bit_identical_for_1_and_2_threads() {
+    let text = SCENE.replace("seed = 11\n", "seed = 11\n[self-gravity]\nG = 1e-2\n[bonds]\nform = \"contact\"\ncapture-distance = 1e-5\nyoung-modulus = 1e6\nradius-ratio = 0.5\nmax-strain = 0.01\n[cohesion]\nhamaker = 1e-19\nmin-gap = 4e-10\nenergy-density = 1e3\n").replace("count = 2500", "count = 800");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = sim(&text);
+            s.steps(1200).unwrap();
+            (bits(&s), s.observe())
+        })
+    };
+    let (a, oa) = run(1);
+    let (b, ob) = run(2);
+    assert!(oa.bonds + oa.broken_bonds > 30, "the test needs bonds ({} formed)", oa.bonds + oa.broken_bonds);
+    assert_eq!(oa, ob, "observables differ between 1 and 2 threads");
+    assert!(a == b, "state differs between 1 and 2 threads");
+}

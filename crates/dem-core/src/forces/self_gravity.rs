@@ -112,10 +112,12 @@ impl SelfGravity {
             Method::Tree => {
                 self.build(pos, mass, skip);
                 let this = &*self;
-                let res: Vec<(V3, f64, u64)> =
-                    (0..n).into_par_iter().with_min_len(64).map(|i| if skip[i] { (V3::zeros(), 0.0, 0) } else { this.walk(&pos[i], eps2) }).collect();
+                // walk in key order: neighbours in the sort visit the same cells, which stay in cache
+                let res: Vec<(V3, f64, u64)> = this.sx.par_iter().with_min_len(64).map(|x| this.walk(x, eps2)).collect();
                 self.interactions = res.iter().map(|r| r.2).sum();
-                for (i, (a, p, _)) in res.into_iter().enumerate() {
+                self.phi.iter_mut().for_each(|p| *p = 0.0);
+                for (&i, (a, p, _)) in self.order.iter().zip(res) {
+                    let i = i as usize;
                     force[i] += a * (g * mass[i]);
                     self.phi[i] = g * p;
                 }
