@@ -121,9 +121,15 @@ impl fmt::Display for SceneErrors {
                     let text = self.source.lines().nth(line - 1).unwrap_or("");
                     let width = self.source[s.clone()].lines().next().map(|l| l.chars().count()).unwrap_or(1).max(1);
                     let pad = " ".repeat(line.to_string().len());
+                    // a long line is shown as a window of 100 characters around the column
+                    let chars: Vec<char> = text.chars().collect();
+                    let from = if chars.len() > 100 { (col - 1).saturating_sub(40).min(chars.len().saturating_sub(100)) } else { 0 };
+                    let shown: String = chars.iter().skip(from).take(100).collect();
+                    let (pre, post) = (if from > 0 { "..." } else { "" }, if from + 100 < chars.len() { "..." } else { "" });
                     writeln!(f, "{pad} |")?;
-                    writeln!(f, "{line} | {text}")?;
-                    writeln!(f, "{pad} | {}{}", " ".repeat(col - 1), "^".repeat(width.min(80)))?;
+                    writeln!(f, "{line} | {pre}{shown}{post}")?;
+                    let caret_col = col - 1 - from + pre.len();
+                    writeln!(f, "{pad} | {}{}", " ".repeat(caret_col), "^".repeat(width.min(100 - (col - 1 - from).min(99))))?;
                 }
                 None => writeln!(f, "  --> {}", self.file)?,
             }

@@ -12,17 +12,109 @@ use std::path::Path;
 pub fn load(path: &Path, scale: f64) -> Result<TriMesh, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let (vertices, triangles) = match ext.as_str() {
-        "stl" => parse_stl(&bytes),
-        "obj" => parse_obj(&String::from_utf8_lossy(&bytes)),
+    from_bytes(&bytes, &ext, scale).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Parses mesh bytes of the format named by `ext` ("stl" or "obj") and checks the mesh: at least
+/// one triangle, finite vertices, and no two triangles crossing each other.
+pub fn from_bytes(bytes: &[u8], ext: &str, scale: f64) -> Result<TriMesh, String> {
+    let (vertices, triangles) = match ext {
+        "stl" => parse_stl(bytes),
+        "obj" => parse_obj(&String::from_utf8_lossy(bytes)),
         _ => Err("the mesh format is taken from the extension: .stl or .obj".to_string()),
-    }
-    .map_err(|e| format!("{}: {e}", path.display()))?;
+    }?;
     if triangles.is_empty() {
-        return Err(format!("{}: the mesh has no triangles", path.display()));
+        return Err("the mesh has no triangles".into());
     }
-    let vertices: Vec<Point<f64>> = vertices.into_iter().map(|v| Point::from(v * scale)).collect();
-    TriMesh::new(vertices, triangles).map_err(|e| format!("{}: invalid mesh: {e:?}", path.display()))
+    let vertices: Vec<V3> = vertices.into_iter().map(|v| v * scale).collect();
+    if let Some((a, b)) = crossing_pair(&vertices, &triangles) {
+        return Err(format!(
+            "triangles {a} and {b} cross each other: a wall mesh must not intersect itself (a particle between them would be pushed both ways); repair the mesh"
+        ));
+    }
+    let vertices: Vec<Point<f64>> = vertices.into_iter().map(Point::from).collect();
+    TriMesh::new(vertices, triangles).map_err(|e| format!("invalid mesh: {e:?}"))
+}
+
+/// The first pair of triangles (by index) where an edge of one passes through the inside of the
+/// other, among pairs that share no vertex position. Candidates come from a uniform grid over the
+/// triangles' bounding boxes. Coplanar overlaps are not detected.
+fn crossing_pair(v: &[V3], tris: &[[u32; 3]]) -> Option<(usize, usize)> {
+    let corner = |t: &[u32; 3], k: usize| v[t[k] as usize];
+    let (mut lo, mut hi) = (V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY));
+    for x in v {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    let size = (hi - lo).max().max(f64::MIN_POSITIVE);
+    let eps = 1e-9;
+    let cells_per_axis = ((tris.len() as f64).cbrt().ceil() as usize).clamp(1, 128);
+    let h = size / cells_per_axis as f64;
+    let cell = |x: f64, k: usize| (((x - lo[k]) / h) as usize).min(cells_per_axis - 1);
+    let mut grid: std::collections::HashMap<(usize, usize, usize), Vec<u32>> = std::collections::HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        let (a, b) = (0..3).fold((V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY)), |(a, b), k| (a.inf(&corner(t, k)), b.sup(&corner(t, k))));
+        for x in cell(a.x, 0)..=cell(b.x, 0) {
+            for y in cell(a.y, 1)..=cell(b.y, 1) {
+                for z in cell(a.z, 2)..=cell(b.z, 2) {
+                    grid.entry((x, y, z)).or_default().push(ti as u32);
+                }
+            }
+        }
+    }
+    let mut keys: Vec<_> = grid.keys().copied().collect();
+    keys.sort_unstable(); // the first crossing found does not depend on hashing
+    let mut best: Option<(usize, usize)> = None;
+    for key in keys {
+        let list = &grid[&key];
+        for (p, &a) in list.iter().enumerate() {
+            for &b in &list[p + 1..] {
+                let (ta, tb) = (&tris[a as usize], &tris[b as usize]);
+                let shares = (0..3).any(|i| (0..3).any(|j| corner(ta, i) == corner(tb, j)));
+                if shares || best.is_some_and(|x| x <= (a.min(b) as usize, a.max(b) as usize)) {
+                    continue;
+                }
+                let pa = [corner(ta, 0), corner(ta, 1), corner(ta, 2)];
+                let pb = [corner(tb, 0), corner(tb, 1), corner(tb, 2)];
+                if edges_cross(&pa, &pb, eps * size) || edges_cross(&pb, &pa, eps * size) {
+                    best = Some((a.min(b) as usize, a.max(b) as usize));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// True when an edge of triangle `a` passes through the inside of triangle `b` (Moller-Trumbore,
+/// with `tol` kept clear of edges and vertices so that touching is not crossing).
+fn edges_cross(a: &[V3; 3], b: &[V3; 3], tol: f64) -> bool {
+    let (e1, e2) = (b[1] - b[0], b[2] - b[0]);
+    let n = e1.cross(&e2);
+    let area2 = n.norm();
+    if area2 <= tol * tol {
+        return false; // a degenerate triangle has no inside
+    }
+    for k in 0..3 {
+        let (p, q) = (a[k], a[(k + 1) % 3]);
+        let d = q - p;
+        let s = d.cross(&e2);
+        let det = e1.dot(&s);
+        if det.abs() <= 1e-12 * area2 * d.norm() {
+            continue; // edge parallel to the plane
+        }
+        let inv = 1.0 / det;
+        let r = p - b[0];
+        let u = r.dot(&s) * inv;
+        let qv = r.cross(&e1);
+        let w = d.dot(&qv) * inv;
+        let t = e2.dot(&qv) * inv;
+        let margin = tol / area2.sqrt();
+        let len = d.norm().max(f64::MIN_POSITIVE);
+        if t > tol / len && t < 1.0 - tol / len && u > margin && w > margin && u + w < 1.0 - margin {
+            return true;
+        }
+    }
+    false
 }
 
 fn parse_stl(bytes: &[u8]) -> Result<(Vec<V3>, Vec<[u32; 3]>), String> {
