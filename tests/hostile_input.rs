@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 
 fn expectations(path: &std::path::Path) -> Vec<String> {
     let side = path.with_extension("expect");
-    let text = if side.exists() { std::fs::read_to_string(&side).unwrap() } else { String::from_utf8_lossy(&std::fs::read(path).unwrap()).into_owned() };
+    let text =
+        if side.exists() { std::fs::read_to_string(&side).unwrap() } else { String::from_utf8_lossy(&std::fs::read(path).unwrap()).into_owned() };
     text.lines().filter_map(|l| l.strip_prefix("# expect:")).map(|s| s.trim().to_string()).collect()
 }
 
@@ -36,7 +37,8 @@ fn run_bounded(args: &[&str]) -> (i32, String) {
 #[test]
 fn every_hostile_input_gives_its_error() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/hostile");
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut files: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
     files.sort();
     assert!(files.len() >= 20, "the corpus has {} scenes", files.len());
     let out = scratch("hostile");

@@ -330,3 +330,42 @@ def test_live_views_share_engine_memory(tmp_path):
         sim.view("forces")
     del sim  # the view keeps the engine alive
     assert np.isfinite(x).all()
+
+
+def test_errors_inside_a_callback_reach_the_caller(tmp_path):
+    sim = dem.Simulation.from_toml(_good(tmp_path))
+
+    class Stop(Exception):
+        pass
+
+    def cb(s):
+        if s.time > 0.001:
+            raise Stop("from the callback")
+
+    with pytest.raises(Stop, match="from the callback"):
+        sim.run(every=0.0005, callback=cb, progress=False)
+    t = sim.time
+    assert 0.001 < t < 0.002, t
+    sim.step(10)  # the simulation is still usable
+    # an engine error raised while a callback drives the run is a SimulationError
+    unstable = dem.Simulation.from_toml(_good(tmp_path))
+    with pytest.raises(dem.SimulationError):
+        # the callback throws the particles at each other at 1 km/s: the contacts go deep
+        unstable.run(every=0.0005, callback=lambda s: setattr(s, "velocities", np.where(s.positions > s.positions.mean(0), -1e3, 1e3)), progress=False)
+
+
+def test_checkpoint_from_python_continues_bit_identically(tmp_path):
+    a = dem.Simulation.from_toml(_good(tmp_path))
+    a.step(400)
+    a.save_checkpoint(tmp_path / "c.ckpt")
+    a.step(400)
+    b = dem.Simulation.from_toml(_good(tmp_path))
+    b.load_checkpoint(tmp_path / "c.ckpt")
+    b.step(400)
+    assert np.array_equal(a.positions.view(np.uint64), b.positions.view(np.uint64))
+    assert np.array_equal(a.velocities.view(np.uint64), b.velocities.view(np.uint64))
+    (tmp_path / "bad.ckpt").write_bytes(b"DEMCKPT1" + b"\0" * 40)
+    with pytest.raises(dem.SimulationError, match="checksum|truncated"):
+        b.load_checkpoint(tmp_path / "bad.ckpt")
+    with pytest.raises(OSError):
+        b.load_checkpoint(tmp_path / "missing.ckpt")

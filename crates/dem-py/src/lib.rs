@@ -11,7 +11,7 @@ use dem_core::{Scene, SceneError as CoreSceneError, SceneErrors, Simulation as E
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::collections::HashMap;
@@ -635,6 +635,25 @@ impl Simulation {
         }
         let w = self.writers.get_mut(&path).expect("writer");
         w.write_frame(e, &e.observe()).map_err(|x| SimulationError::new_err(x.to_string()))
+    }
+
+    /// Writes a checkpoint of the whole state to `path` (atomically: a temporary file, fsync,
+    /// rename); `load_checkpoint` on a simulation of the same scene continues bit-identically.
+    fn save_checkpoint(&mut self, path: PathBuf) -> PyResult<()> {
+        self.engine()?;
+        let e = self.engine.as_ref().expect("engine");
+        let text = self.scene.as_ref().map(|s| s.source.clone()).unwrap_or_default();
+        dem_core::checkpoint::write_atomic(&path, &e.checkpoint(&text))
+            .map_err(|x| PyOSError::new_err(format!("cannot write the checkpoint {}: {x}", path.display())))
+    }
+
+    /// Restores a checkpoint written by `save_checkpoint` (or `dem-cli run`) for this scene.
+    fn load_checkpoint(&mut self, path: PathBuf) -> PyResult<()> {
+        self.engine()?;
+        let bytes = std::fs::read(&path).map_err(|x| PyOSError::new_err(format!("cannot read the checkpoint {}: {x}", path.display())))?;
+        let text = self.scene.as_ref().map(|s| s.source.clone()).unwrap_or_default();
+        let e = self.engine.as_mut().expect("engine");
+        e.restore(&bytes, &text).map_err(|x| SimulationError::new_err(format!("{}: {x}", path.display())))
     }
 
     /// Closes the H5MD files opened by `write` (they are complete after every frame anyway).

@@ -690,10 +690,16 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         None => (contact_time.t_c * dt_fraction).min(gravity_dt),
     };
     if dt.is_finite() && dt > 0.0 && s.duration / dt > 1e13 {
-        c.bad("simulation.duration", format!("{:.3e} steps of {dt:.3e} s: more than 1e13 steps cannot finish; shorten the duration or raise dt", s.duration / dt));
+        c.bad(
+            "simulation.duration",
+            format!("{:.3e} steps of {dt:.3e} s: more than 1e13 steps cannot finish; shorten the duration or raise dt", s.duration / dt),
+        );
     }
     if s.duration / interval > 1e7 {
-        c.bad("output.interval", format!("{:.3e} frames: more than 1e7 frames is no trajectory anyone can store; raise the interval", s.duration / interval));
+        c.bad(
+            "output.interval",
+            format!("{:.3e} frames: more than 1e7 frames is no trajectory anyone can store; raise the interval", s.duration / interval),
+        );
     }
     if !dt.is_finite() {
         c.bad("simulation.dt", "no contact can happen in this scene, so \"auto\" has no contact duration to follow; give dt in seconds");

@@ -53,7 +53,8 @@ fn crossing_pair(v: &[V3], tris: &[[u32; 3]]) -> Option<(usize, usize)> {
     let cell = |x: f64, k: usize| (((x - lo[k]) / h) as usize).min(cells_per_axis - 1);
     let mut grid: std::collections::HashMap<(usize, usize, usize), Vec<u32>> = std::collections::HashMap::new();
     for (ti, t) in tris.iter().enumerate() {
-        let (a, b) = (0..3).fold((V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY)), |(a, b), k| (a.inf(&corner(t, k)), b.sup(&corner(t, k))));
+        let (a, b) =
+            (0..3).fold((V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY)), |(a, b), k| (a.inf(&corner(t, k)), b.sup(&corner(t, k))));
         for x in cell(a.x, 0)..=cell(b.x, 0) {
             for y in cell(a.y, 1)..=cell(b.y, 1) {
                 for z in cell(a.z, 2)..=cell(b.z, 2) {
