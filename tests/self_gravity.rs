@@ -43,12 +43,18 @@ fn tree_matches_direct_summation() {
     let mut rng = Rng::new(12);
     let mass: Vec<f64> = (0..pos.len()).map(|_| rng.range(0.1, 1.0)).collect();
     let (direct, e_direct) = forces(Method::Direct, 0.5, &pos, &mass);
+    let net = direct.iter().fold(V3::zeros(), |a, f| a + f).norm() / direct.iter().map(|f| f.norm()).sum::<f64>();
+    assert!(net < 1e-13, "direct summation must conserve momentum to round-off ({net:.1e})");
     for (theta, med_bound, p99_bound) in [(0.3, 1e-4, 2e-3), (0.5, 1e-3, 2e-2), (0.7, 3e-3, 6e-2)] {
         let (tree, e_tree) = forces(Method::Tree, theta, &pos, &mass);
         let mut err: Vec<f64> = tree.iter().zip(&direct).map(|(t, d)| (t - d).norm() / d.norm()).collect();
         let (med, p99) = (quantile(&mut err, 0.5), quantile(&mut err, 0.99));
         let de = ((e_tree - e_direct) / e_direct).abs();
-        println!("theta = {theta}: median relative force error {med:.2e}, 99th percentile {p99:.2e}, potential energy error {de:.2e}");
+        // tree forces are not pairwise opposite: the net force (zero for direct summation) is
+        // the momentum the tree injects per unit time, bounded by the force error
+        let net = tree.iter().fold(V3::zeros(), |a, f| a + f).norm() / tree.iter().map(|f| f.norm()).sum::<f64>();
+        println!("theta = {theta}: median relative force error {med:.2e}, 99th percentile {p99:.2e}, potential energy error {de:.2e}, net force / sum |F| {net:.1e}");
+        assert!(net < med_bound, "theta = {theta}: net force {net:.1e} of the force scale (momentum not conserved to the force error)");
         assert!(med < med_bound, "theta = {theta}: median error {med:.2e} above {med_bound:e}");
         assert!(p99 < p99_bound, "theta = {theta}: 99th-percentile error {p99:.2e} above {p99_bound:e}");
         assert!(de < med_bound, "theta = {theta}: potential energy error {de:.2e} above {med_bound:e}");

@@ -86,12 +86,13 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path, seed):
     same(frames(h5), ref)
 
 
-def test_sigterm_stops_at_a_frame_with_a_checkpoint(reference, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_and_sigint_stop_at_a_frame_with_a_checkpoint(reference, tmp_path, sig):
     scene, ref = reference
     out = tmp_path / "out"
     p = subprocess.Popen([str(CLI), "run", str(scene), "--out", str(out), "--quiet"], stderr=subprocess.PIPE, text=True)
     time.sleep(0.6)
-    p.send_signal(signal.SIGTERM)
+    p.send_signal(sig)
     _, err = p.communicate(timeout=60)
     if p.returncode == 0:
         pytest.skip("the run finished before the signal")
@@ -118,3 +119,19 @@ def test_unwritable_output_is_an_error_before_the_run(tmp_path):
     assert res.returncode == 2
     assert "cannot create the output directory" in res.stderr, res.stderr
     assert "panicked" not in res.stderr
+
+
+def test_not_enough_disk_space_is_an_error_before_the_run(tmp_path):
+    import shutil
+
+    free = shutil.disk_usage(tmp_path).free
+    frames = 10 * free / (1000 * 73)  # ten times what the disk holds, for 1000 particles
+    if frames > 9e6:
+        pytest.skip(f"{free / 1e9:.0f} GB free: more than the frame cap can fill")
+    scene = small_settle(tmp_path)
+    # 10 s at dt = 1e-6 is 1e7 steps, so every one of those frames is a step of its own
+    scene.write_text(scene.read_text().replace("duration = 0.03", "duration = 10.0").replace("interval = 0.002\n", f"interval = {10.0 / frames:.6e}\n"))
+    res = subprocess.run([str(CLI), "run", str(scene), "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert res.returncode == 2, res.stderr
+    assert "MB free" in res.stderr and "output.interval" in res.stderr, res.stderr
+    assert not (tmp_path / "out" / "small.h5").exists()

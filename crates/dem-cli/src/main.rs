@@ -213,7 +213,8 @@ fn preflight(dir: &Path, scene: &Scene) -> Result<(), String> {
     let probe = dir.join(".dem-write-test");
     std::fs::write(&probe, b"dem").map_err(|e| format!("the output directory {} is not writable: {e}", dir.display()))?;
     let _ = std::fs::remove_file(&probe);
-    let frames = (scene.duration / scene.output.interval).floor() + 2.0;
+    let steps = (scene.duration / scene.dt).round();
+    let frames = (scene.duration / scene.output.interval).floor().min(steps) + 2.0; // at most a frame per step
     // position, velocity, spin (3 x 3 doubles) and the removed flag per particle and frame
     let need = frames * scene.particles.len() as f64 * 73.0 * if scene.output.formats.len() > 1 { 1.5 } else { 1.0 };
     if let Some(free) = free_bytes(dir) {

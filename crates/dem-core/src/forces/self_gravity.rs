@@ -3,7 +3,8 @@
 //! Plummer softening eps: a particle at distance r of a mass m feels G m r / (r^2 + eps^2)^(3/2).
 //! eps = 0 (the default) is exact for non-overlapping uniform spheres, which attract as points.
 //!
-//! The tree: particles are sorted by the Morton key of their position in the bounding cube
+//! The tree (built in parallel: keys, sort, and the subtrees of large cells): particles are
+//! sorted by the Morton key of their position in the bounding cube
 //! (21 bits per axis; ties broken by index, so the order is unique), and cells are the runs of
 //! sorted particles that share a key prefix. Cells are stored depth-first; each keeps the index
 //! just past its subtree (`next`), so the walk needs no stack. A cell of side l whose centre of
@@ -166,9 +167,7 @@ impl SelfGravity {
         self.sx = self.order.iter().map(|&i| pos[i as usize]).collect();
         self.sm = self.order.iter().map(|&i| mass[i as usize]).collect();
         let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
-        self.cells.reserve(2 * keys.len() / LEAF + 1);
-        let theta = self.cfg.theta;
-        build_cell(&mut self.cells, &keys, &self.sx, &self.sm, 0, keys.len(), BITS, lo, side, theta);
+        self.cells = build_cell(&keys, &self.sx, &self.sm, 0, keys.len(), BITS, lo, side, self.cfg.theta);
     }
 
     /// Acceleration / G, potential / G and interaction count at x (a particle exactly at x is
@@ -243,11 +242,15 @@ fn morton(x: u64, y: u64, z: u64) -> u64 {
     spread(x) | spread(y) << 1 | spread(z) << 2
 }
 
-/// Appends the cell of sorted particles lo..hi (sharing their key above `level` bits, in the
-/// cube of corner `corner` and side `side`) and its subtree, depth-first.
+/// Subtrees with more particles than this are built in parallel.
+const PAR_BUILD: usize = 4096;
+
+/// The cell of sorted particles lo..hi (sharing their key above `level` bits, in the cube of
+/// corner `corner` and side `side`) and its subtree, depth-first, with `next` indices relative to
+/// the returned vector. Large cells build their children in parallel; the layout is the same
+/// for any thread count.
 #[allow(clippy::too_many_arguments)]
-fn build_cell(cells: &mut Vec<Cell>, keys: &[u64], x: &[V3], m: &[f64], lo: usize, hi: usize, level: u32, corner: V3, side: f64, theta: f64) {
-    let me = cells.len();
+fn build_cell(keys: &[u64], x: &[V3], m: &[f64], lo: usize, hi: usize, level: u32, corner: V3, side: f64, theta: f64) -> Vec<Cell> {
     let mass: f64 = m[lo..hi].iter().sum();
     let com = if mass > 0.0 { (lo..hi).fold(V3::zeros(), |s, j| s + x[j] * m[j]) / mass } else { x[lo] };
     let mut quad = [0.0; 6];
@@ -265,20 +268,32 @@ fn build_cell(cells: &mut Vec<Cell>, keys: &[u64], x: &[V3], m: &[f64], lo: usiz
     let delta = (com - (corner + V3::repeat(0.5 * side))).norm();
     let open = side / theta + delta;
     let leaf = hi - lo <= LEAF || level == 0;
-    cells.push(Cell { com, mass, quad, open2: open * open, lo: lo as u32, hi: hi as u32, next: 0, leaf });
+    let mut out = vec![Cell { com, mass, quad, open2: open * open, lo: lo as u32, hi: hi as u32, next: 1, leaf }];
     if !leaf {
         let shift = 3 * (level - 1);
         let half = 0.5 * side;
+        // the children: runs of equal octant digit
+        let mut kids = Vec::with_capacity(8);
         let mut a = lo;
         while a < hi {
             let oct = (keys[a] >> shift) & 7;
             let b = a + keys[a..hi].partition_point(|k| (k >> shift) & 7 == oct);
             let off = V3::new((oct & 1) as f64, ((oct >> 1) & 1) as f64, ((oct >> 2) & 1) as f64) * half;
-            build_cell(cells, keys, x, m, a, b, level - 1, corner + off, half, theta);
+            kids.push((a, b, corner + off));
             a = b;
         }
+        let build = |&(a, b, c): &(usize, usize, V3)| build_cell(keys, x, m, a, b, level - 1, c, half, theta);
+        let subtrees: Vec<Vec<Cell>> = if hi - lo > PAR_BUILD { kids.par_iter().map(build).collect() } else { kids.iter().map(build).collect() };
+        for sub in subtrees {
+            let base = out.len() as u32;
+            out.extend(sub.into_iter().map(|mut c| {
+                c.next += base;
+                c
+            }));
+        }
+        out[0].next = out.len() as u32;
     }
-    cells[me].next = cells.len() as u32;
+    out
 }
 
 #[cfg(test)]
