@@ -215,7 +215,7 @@ fn preflight(dir: &Path, scene: &Scene) -> Result<(), String> {
     let _ = std::fs::remove_file(&probe);
     let steps = (scene.duration / scene.dt).round();
     let frames = (scene.duration / scene.output.interval).floor().min(steps) + 2.0; // at most a frame per step
-    // position, velocity, spin (3 x 3 doubles) and the removed flag per particle and frame
+                                                                                    // position, velocity, spin (3 x 3 doubles) and the removed flag per particle and frame
     let need = frames * scene.particles.len() as f64 * 73.0 * if scene.output.formats.len() > 1 { 1.5 } else { 1.0 };
     if let Some(free) = free_bytes(dir) {
         if need > free as f64 {
@@ -326,17 +326,20 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
         b
     };
     let mut stepping = Duration::ZERO;
-    let write = |w: &mut H5mdWriter, m: &mut Option<McapWriter>, sim: &Simulation| {
+    let mut guard = dem_core::EnergyGuard::new(&sim);
+    let write = |w: &mut H5mdWriter, m: &mut Option<McapWriter>, sim: &Simulation, guard: &mut dem_core::EnergyGuard| -> Result<(), String> {
         let o = sim.observe();
-        w.write_frame(sim, &o)?;
-        m.as_mut().map_or(Ok(()), |m| m.write_frame(sim, &o))
+        // an unstable state is reported, not written
+        guard.check(sim, &o).map_err(|e| e.to_string())?;
+        w.write_frame(sim, &o).map_err(|e| e.to_string())?;
+        m.as_mut().map_or(Ok(()), |m| m.write_frame(sim, &o)).map_err(|e| e.to_string())
     };
     let checkpoint = |sim: &Simulation| {
         dem_core::checkpoint::write_atomic(&ckpt, &sim.checkpoint(&scene.source))
             .map_err(|e| format!("cannot write the checkpoint {}: {e}", ckpt.display()))
     };
     if fresh {
-        if let Err(e) = write(&mut writer, &mut mcap, &sim) {
+        if let Err(e) = write(&mut writer, &mut mcap, &sim, &mut guard) {
             err!("error: {e}");
             return ExitCode::from(1);
         }
@@ -373,10 +376,10 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
             if timing {
                 err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
             }
-            if let Err(e) = write(&mut writer, &mut mcap, &sim) {
+            if let Err(e) = write(&mut writer, &mut mcap, &sim, &mut guard) {
                 bar.abandon();
                 err!("error: {e}");
-                err!("the frames written before it are kept in {}", h5.display());
+                err!("the {} frames written before it are kept in {}", writer.frames(), h5.display());
                 return ExitCode::from(1);
             }
         }

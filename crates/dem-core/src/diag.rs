@@ -106,3 +106,53 @@ impl Simulation {
         (0..p.len()).fold(V3::zeros(), |acc, i| acc + p.pos[i].cross(&(p.vel[i] * p.mass[i])) + p.omega[i] * p.inertia[i])
     }
 }
+
+/// Fraction of the largest mechanical energy by which the total may rise above its lowest value
+/// before [`EnergyGuard`] stops the run. A stable leapfrog's energy error is bounded, of order
+/// (omega dt)^2 / 10 of the mechanical energy (1e-4 at the automatic dt): 10% is far beyond it,
+/// while an unstable integration grows geometrically and crosses it within a few steps.
+pub const ENERGY_GROWTH_LIMIT: f64 = 0.1;
+
+/// Watches the total energy frame by frame: in a scene where nothing feeds energy in, a total
+/// that rises more than [`ENERGY_GROWTH_LIMIT`] of the largest kinetic + rotational + elastic
+/// energy above its lowest value so far means an unstable run.
+#[derive(Clone, Debug)]
+pub struct EnergyGuard {
+    enabled: bool,
+    self_gravity: bool,
+    e_min: f64,
+    scale: f64,
+}
+
+impl EnergyGuard {
+    /// A guard for `sim` (off when the scene has energy sources).
+    pub fn new(sim: &Simulation) -> Self {
+        let self_gravity = sim.extra.as_ref().is_some_and(|x| x.gravity.is_some());
+        EnergyGuard { enabled: !sim.has_energy_sources(), self_gravity, e_min: f64::INFINITY, scale: 0.0 }
+    }
+
+    /// Checks one frame's observables.
+    pub fn check(&mut self, sim: &Simulation, o: &Observables) -> Result<(), crate::StepError> {
+        if !self.enabled {
+            return Ok(());
+        }
+        let e = o.total();
+        self.scale = self.scale.max(o.kinetic + o.rotational + o.elastic);
+        // a tree's potential energy errs by ~1e-5 of itself (tests/self_gravity.rs): allow 100x
+        let tree = if self.self_gravity { 1e-3 * o.potential.abs() } else { 0.0 };
+        let growth = e - self.e_min;
+        if e.is_finite() && self.e_min.is_finite() && growth > ENERGY_GROWTH_LIMIT * self.scale + tree && growth > 0.0 {
+            return Err(crate::StepError::EnergyGrowth {
+                growth,
+                scale: self.scale,
+                limit: ENERGY_GROWTH_LIMIT,
+                step: sim.step_count,
+                time: sim.time,
+                dt: sim.dt,
+                safe: 0.25 * sim.dt,
+            });
+        }
+        self.e_min = self.e_min.min(e);
+        Ok(())
+    }
+}

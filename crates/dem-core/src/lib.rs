@@ -26,7 +26,7 @@ mod sim;
 pub mod state;
 pub mod walls;
 
-pub use diag::Observables;
+pub use diag::{EnergyGuard, Observables};
 pub use scene::{Scene, SceneError, SceneErrors};
 pub use sim::{Simulation, StepError, OVERLAP_LIMIT};
 pub use state::{Particles, V3};

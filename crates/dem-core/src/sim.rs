@@ -52,6 +52,25 @@ pub enum StepError {
         /// A time step to try instead, s.
         safe: f64,
     },
+    /// The total energy grew although nothing in the scene feeds energy in: the integration is
+    /// unstable.
+    #[error("the total energy grew by {growth:.3e} J at step {step} (t = {time:.6e} s), more than {limit} of the largest mechanical energy so far ({scale:.3e} J), with nothing in the scene to feed it: the run is unstable; use a time step of {safe:.3e} s or less (now {dt:.3e} s)")]
+    EnergyGrowth {
+        /// Growth above the lowest total energy so far, J.
+        growth: f64,
+        /// Largest kinetic + rotational + elastic energy so far, J.
+        scale: f64,
+        /// The limit, as a fraction of `scale`.
+        limit: f64,
+        /// Step.
+        step: u64,
+        /// Time, s.
+        time: f64,
+        /// The time step, s.
+        dt: f64,
+        /// A time step to try instead, s.
+        safe: f64,
+    },
     /// The hard-sphere collapse guard: too many impacts in one step.
     #[error("more than {cap} impacts in step {step} (t = {time:.6e} s), the last between particle {id} and {partner}: inelastic collapse or a jammed packing; raise `simulation.collapse-speed` (impacts slower than it are elastic), use the soft-sphere integrator for dense packings, or raise `simulation.max-collisions-per-step`")]
     TooManyCollisions {
@@ -564,6 +583,14 @@ impl Simulation {
             }),
             _ => Ok(()),
         }
+    }
+
+    /// True when something can feed energy into the scene (moving walls, simplified-JKR
+    /// cohesion, whose work is not in the energy observable): the energy guard is then off.
+    pub fn has_energy_sources(&self) -> bool {
+        let moving = self.walls.iter().any(|w| w.motion.velocity != V3::zeros() || w.motion.amplitude != 0.0 || w.motion.angular_speed != 0.0);
+        let sjkr = self.extra.as_ref().and_then(|x| x.cohesion.as_ref()).is_some_and(|c| c.cfg.sjkr.is_some());
+        moving || sjkr
     }
 
     /// Every current contact, with overlap, force on p and elastic energy (none for hard spheres).
