@@ -22,7 +22,7 @@ interval = 0.0001
 name = "m"
 density = 2500.0
 normal = "hertz"
-young-modulus = 1.0e7
+young-modulus = 1.0e9
 poisson-ratio = 0.3
 restitution = 0.5
 
@@ -33,32 +33,33 @@ positions = [[0.0, 0.0, 0.0], [2.1e-3, 0.0, 0.0]]
 velocities = [[20.0, 0.0, 0.0], [-20.0, 0.0, 0.0]]
 "#;
 
-/// The Hertz contact duration is set for 1 mm/s impacts but the spheres meet at 40 m/s, so the
-/// real contact is 7.5 times shorter than the one dt was chosen for: at dt-fraction 1/100 the
-/// contact still gets 13 steps; at 1/20 it gets under 3 and the (dissipative, e = 0.5) impact
-/// comes out with 60% more energy than it went in with, which the energy guard stops; at 1/10 the
-/// spheres pass half into each other before a step sees them, which the overlap check stops.
+/// The Hertz contact duration is set for 1 mm/s impacts but the spheres meet at 40 m/s (peak
+/// overlap 0.2 of the radius), so the real contact is 7.5 times shorter than the one dt was chosen
+/// for. At dt-fraction 1/100 the contact still gets 13 steps and the run is fine; at 1/10 it gets
+/// 1.3 and the (dissipative, e = 0.5) impact comes out with 9 times the energy it went in with,
+/// which the energy guard stops. With a 100x softer material the same impact would overlap by
+/// more than the radius: the per-step overlap check stops it at any dt.
 #[test]
 fn dt_swept_upward_stops_with_a_clear_message_and_no_nan_in_the_output() {
     let dir = scratch("stability-dt");
-    let energy: &[&str] =
-        &["total energy grew by", "with nothing in the scene to feed it", "at step", "use a time step of", "frames written before it"];
+    let energy: &[&str] = &["total energy grew by", "with nothing in the scene to feed it", "at step", "use a time step of", "frames written before it"];
     let overlap: &[&str] = &["particles 0 and 1 overlap by", "beyond the limit of 0.5", "at step", "use a time step of", "frames were written"];
-    for (fraction, caught) in [(0.01, None), (0.05, Some(energy)), (0.1, Some(overlap))] {
-        let path = dir.join(format!("pair-{fraction}.toml"));
-        std::fs::write(&path, HERTZ_PAIR.replace("FRACTION", &fraction.to_string())).unwrap();
-        let out = dir.join(format!("out-{fraction}"));
+    for (fraction, young, caught) in [(0.01, "1.0e9", None), (0.1, "1.0e9", Some(energy)), (0.01, "1.0e7", Some(overlap))] {
+        let name = format!("pair-{fraction}-{young}");
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, HERTZ_PAIR.replace("FRACTION", &fraction.to_string()).replace("1.0e9", young)).unwrap();
+        let out = dir.join(format!("out-{name}"));
         let (code, _, err) = cli(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
         match caught {
             None => assert_eq!(code, 0, "dt-fraction {fraction}: {err}"),
             Some(wants) => {
-                assert_eq!(code, 1, "dt-fraction {fraction} should be caught: {err}");
+                assert_eq!(code, 1, "dt-fraction {fraction}, E = {young} should be caught: {err}");
                 for want in wants {
-                    assert!(err.contains(want), "dt-fraction {fraction}: message lacks {want:?}:\n{err}");
+                    assert!(err.contains(want), "dt-fraction {fraction}, E = {young}: message lacks {want:?}:\n{err}");
                 }
             }
         }
-        let f = hdf5::File::open(out.join(format!("pair-{fraction}.h5"))).unwrap();
+        let f = hdf5::File::open(out.join(format!("{name}.h5"))).unwrap();
         let x: Vec<f64> = f.dataset("particles/all/position/value").unwrap().read_raw().unwrap();
         let w: Vec<f64> = f.dataset("particles/all/velocity/value").unwrap().read_raw().unwrap();
         assert!(!x.is_empty() && x.iter().chain(&w).all(|a| a.is_finite()), "dt-fraction {fraction}: NaN in the output");
@@ -144,16 +145,17 @@ fn hard_sphere_projectile_does_not_tunnel() {
     assert!(h.pair > 100 && h.wall > 50, "the projectile hit the bed: {h:?}");
 }
 
-/// Energy growth: a bonded cluster stepped (from the API, past the scene check) at 0.7 of its bond
-/// half period, where leapfrog is unstable (omega dt > 2), keeps its contacts shallow while its
-/// energy explodes; the energy guard stops it with a message naming the step and a safer dt,
-/// long before any NaN. At the automatic dt the same cluster runs 20,000 steps without a stop.
+/// Energy growth: a cluster of spheres 0.2 mm apart joined by bonds, stepped (from the API, past
+/// the scene check) at 0.7 of its bond half period, where leapfrog is unstable (omega dt > 2):
+/// its energy grows 6x a step while no two spheres touch yet, and the energy guard stops it with
+/// a message naming the step and a safer dt, long before any NaN. At the automatic dt the same
+/// cluster runs 20,000 steps without a stop.
 #[test]
 fn energy_growth_is_caught_by_the_guard() {
     let text = "[simulation]\ndt = \"auto\"\nduration = 1.0\nseed = 4\n\
-         [bonds]\ncapture-distance = 1e-6\nyoung-modulus = 1e7\nmax-strain = 10.0\n\
+         [bonds]\ncapture-distance = 3e-4\nyoung-modulus = 1e7\nmax-strain = 10.0\n\
          [[material]]\nname = \"m\"\ndensity = 2500.0\nstiffness = 1e3\nrestitution = 0.8\n\
-         [[particles]]\nmaterial = \"m\"\nradius = 1e-3\nlattice = { min = [0.0, 0.0, 0.0], max = [0.006, 0.006, 0.006], spacing = 2e-3 }\n\
+         [[particles]]\nmaterial = \"m\"\nradius = 1e-3\nlattice = { min = [0.0, 0.0, 0.0], max = [0.0066, 0.0066, 0.0066], spacing = 2.2e-3 }\n\
          random-velocity = { speed = 0.001 }\n";
     let scene = dem_suite::scene(text);
     let t_b = scene.contact_time.t_c;
@@ -163,8 +165,8 @@ fn energy_growth_is_caught_by_the_guard() {
         s.dt = dt;
         let mut guard = dem_core::EnergyGuard::new(&s);
         guard.check(&s, &s.observe()).map_err(|e| e.to_string())?; // the first frame
-        for k in 0..steps / 10 {
-            s.steps(10).map_err(|e| format!("step error: {e}"))?;
+        for k in 0..steps {
+            s.steps(1).map_err(|e| format!("step error: {e}"))?;
             guard.check(&s, &s.observe()).map_err(|e| e.to_string())?;
             assert!(s.particles.pos.iter().all(|x| x.iter().all(|c| c.is_finite())), "NaN before the guard fired (batch {k})");
         }

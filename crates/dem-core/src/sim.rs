@@ -276,7 +276,7 @@ impl Simulation {
 
     /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
     /// `stretch` false evaluates without advancing the springs (the initial evaluation).
-    fn pair_pass(&mut self, stretch: bool) {
+    fn pair_pass(&mut self, stretch: bool) -> Option<(u32, u32)> {
         let p = &self.particles;
         let ctx = ForceCtx {
             pos: &p.pos,
@@ -294,7 +294,24 @@ impl Simulation {
             t: self.time,
             v_max: self.v_max,
         };
-        self.kernel.pairs(&ctx, &mut self.times);
+        self.kernel.pairs(&ctx, &mut self.times)
+    }
+
+    /// The error for a pair found overlapping beyond [`OVERLAP_LIMIT`] during the step.
+    fn deep_overlap(&self, (i, j): (u32, u32)) -> StepError {
+        let p = &self.particles;
+        let (i, j) = (i as usize, j as usize);
+        let x = p.radius[i] + p.radius[j] - self.domain.delta(&p.pos[i], &p.pos[j]).norm();
+        StepError::Overlap {
+            id: p.id[i],
+            partner: p.id[j].to_string(),
+            fraction: x / p.radius[i].min(p.radius[j]),
+            limit: OVERLAP_LIMIT,
+            step: self.step_count + 1,
+            time: self.time,
+            dt: self.dt,
+            safe: 0.25 * self.dt,
+        }
     }
 
     /// The force modules at the current positions (dashpots see `vel_pred`); `stretch` false
@@ -415,7 +432,11 @@ impl Simulation {
             self.v_max = v_max;
             self.time = (self.step_count + 1) as f64 * self.dt;
             self.update_neighbors(disp2); // rebuilds only past skin/2
-            self.pair_pass(true);
+            if let Some(pair) = self.pair_pass(true) {
+                // checked every step, so a run cannot tunnel through between frames
+                self.forces_ready = false;
+                return Err(self.deep_overlap(pair));
+            }
             self.extra_pass(true);
             let mode = if k + 1 < n { Finish::KickDrift } else { Finish::Kick };
             let out = self.finish_pass(mode);

@@ -156,7 +156,9 @@ pub struct ContactRecord {
 /// The per-scene contact kernel behind one virtual call per step.
 pub trait StepKernel: Send + Sync {
     /// Pass 1: every pair contact force, into the kernel's pair buffers.
-    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes);
+    /// Returns the first pair (lowest i, then j) overlapping by more than
+    /// [`crate::OVERLAP_LIMIT`] of its smaller radius, if any: the step is unstable.
+    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) -> Option<(u32, u32)>;
     /// Pass 2, per particle: wall contacts, gravity and the pair sums in a fixed order into
     /// `force` and `torque`, then the integrator's kicks and drift as `mode` says.
     fn finish(&mut self, ctx: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut;
@@ -337,7 +339,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
 }
 
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
-    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) {
+    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) -> Option<(u32, u32)> {
         let t0 = Instant::now();
         let n = ctx.pos.len();
         let nl = ctx.nl;
@@ -364,17 +366,24 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let k = self.laws;
-        tasks.into_par_iter().for_each(|(c, ((((h, o), t), af), at))| {
+        let deep = tasks.into_par_iter().map(|(c, ((((h, o), t), af), at))| {
             let c0 = c * CHUNK;
             let c1 = (c0 + CHUNK).min(n);
             let base = nl.start[c0] as usize;
             af.fill(V3::zeros());
             at.fill(V3::zeros());
+            let mut deep: Option<(u32, u32)> = None;
             for i in c0..c1 {
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
                     let kk = e - base;
-                    match Laws::<N, T, R, W>::pair_geom(ctx, i, j).and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false)) {
+                    let geom = Laws::<N, T, R, W>::pair_geom(ctx, i, j);
+                    if let Some(g) = geom {
+                        if deep.is_none() && g.1 > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) {
+                            deep = Some((i as u32, j as u32));
+                        }
+                    }
+                    match geom.and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false)) {
                         None => {
                             h[kk] = Default::default();
                             t[kk] = false;
@@ -395,9 +404,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     }
                 }
             }
+            deep
         });
-
+        let deep = deep.reduce(|| None, |a, b| match (a, b) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, y) => x.or(y),
+        });
         times.pairs += t0.elapsed().as_secs_f64();
+        deep
     }
 
     fn finish(&mut self, c: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut {
