@@ -77,8 +77,13 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path, seed):
     if p.returncode == 0:
         pytest.skip("the run finished before the kill (machine faster than expected)")
     partial = frames(h5)
-    assert ckpt.exists(), "no checkpoint after a kill"
     n = len(partial[SERIES[0]])
+    if not ckpt.exists():
+        # killed before the first checkpoint (step 1000, frame 1): nothing to resume from yet
+        assert n <= 1, f"{n} frames but no checkpoint"
+        res = subprocess.run([str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--resume"], capture_output=True, text=True)
+        assert res.returncode == 2 and "no checkpoint" in res.stderr
+        return
     assert 1 <= n <= len(ref[SERIES[0]])
     for s in SERIES[:3]:  # the frames kept are the reference's
         assert np.array_equal(partial[s].view(np.uint64), ref[s][:n].view(np.uint64))
