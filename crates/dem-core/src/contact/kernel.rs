@@ -378,28 +378,27 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let j = nl.nbr[e] as usize;
                     let kk = e - base;
                     let geom = Laws::<N, T, R, W>::pair_geom(ctx, i, j);
-                    if let Some(g) = geom {
-                        if deep.is_none() && g.1 > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) {
-                            deep = Some((i as u32, j as u32));
-                        }
-                    }
-                    match geom.and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false)) {
+                    match geom.and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false).map(|o| (o, g.1))) {
                         None => {
                             h[kk] = Default::default();
                             t[kk] = false;
                         }
-                        Some(out) if j < c1 => {
-                            af[i - c0] += out.f;
-                            at[i - c0] += out.tp;
-                            af[j - c0] -= out.f;
-                            at[j - c0] += out.tn;
-                            t[kk] = false;
-                        }
-                        Some(out) => {
-                            af[i - c0] += out.f;
-                            at[i - c0] += out.tp;
-                            o[kk] = PairOut { f: out.f, tj: out.tn };
-                            t[kk] = true;
+                        Some((out, x)) => {
+                            if x > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && deep.is_none() {
+                                deep = Some((i as u32, j as u32));
+                            }
+                            if j < c1 {
+                                af[i - c0] += out.f;
+                                at[i - c0] += out.tp;
+                                af[j - c0] -= out.f;
+                                at[j - c0] += out.tn;
+                                t[kk] = false;
+                            } else {
+                                af[i - c0] += out.f;
+                                at[i - c0] += out.tp;
+                                o[kk] = PairOut { f: out.f, tj: out.tn };
+                                t[kk] = true;
+                            }
                         }
                     }
                 }
