@@ -52,6 +52,13 @@ pub struct BondConfig {
 }
 
 impl BondConfig {
+    /// k_N / mu of a bond between two touching spheres of the smallest radius and mass: the
+    /// fastest bond oscillation the scene can have (used by the automatic time step), 1/s^2.
+    pub fn max_rate2(&self, r_min: f64, m_min: f64) -> f64 {
+        let (kn, _) = self.stiffness(r_min, r_min, 2.0 * r_min);
+        kn / (0.5 * m_min)
+    }
+
     /// (k_N, k_T) of a bond of rest length l0 between radii ri, rj.
     pub fn stiffness(&self, ri: f64, rj: f64, l0: f64) -> (f64, f64) {
         let rb = self.radius_ratio * ri.min(rj);
@@ -294,12 +301,5 @@ impl Bonds {
             self.of[j].push(k as u32);
         }
         Ok(())
-    }
-
-    /// Largest (k_N / mu) of any bond the configuration can form between the given particles'
-    /// smallest pair (used by the automatic time step), 1/s^2.
-    pub fn max_rate2(&self, r_min: f64, m_min: f64) -> f64 {
-        let (kn, _) = self.cfg.stiffness(r_min, r_min, 2.0 * r_min);
-        kn / (0.5 * m_min)
     }
 }

@@ -659,7 +659,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         // half period, the "contact duration" of a bond
         let r_min = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let m_min = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
-        let t_b = std::f64::consts::PI / forces::bonds::Bonds::new(*b, 0).max_rate2(r_min, m_min).sqrt();
+        let t_b = std::f64::consts::PI / b.max_rate2(r_min, m_min).sqrt();
         if t_b < contact_time.t_c {
             contact_time = ContactTime { t_c: t_b, pair: "a bond (half period)".into() };
         }
