@@ -10,18 +10,6 @@ use dem_core::rng::Rng;
 use dem_core::V3;
 use std::time::Instant;
 
-fn ball(n: usize, seed: u64) -> Vec<V3> {
-    let mut rng = Rng::new(seed);
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let x = V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
-        if x.norm() <= 1.0 {
-            out.push(x);
-        }
-    }
-    out
-}
-
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
@@ -52,7 +40,7 @@ fn main() {
     let mut csv = String::from("n,method,threads,us_per_particle,interactions_per_particle,us_per_particle_per_log2n\n");
     println!("self-gravity, theta = 0.5, {threads} threads: median of repetitions");
     for n in [1_000usize, 10_000, 100_000, 1_000_000].into_iter().filter(|&n| n <= max) {
-        let pos = ball(n, 5);
+        let pos = dem_suite::uniform_ball(n, 5);
         let mut rng = Rng::new(6);
         let mass: Vec<f64> = (0..n).map(|_| rng.range(0.5, 1.5)).collect();
         let reps = (2_000_000 / n).clamp(3, 21);

@@ -5,19 +5,7 @@
 use dem_core::forces::self_gravity::{GravityConfig, Method, SelfGravity};
 use dem_core::rng::Rng;
 use dem_core::V3;
-use dem_suite::sim;
-
-fn uniform_ball(n: usize, seed: u64) -> Vec<V3> {
-    let mut rng = Rng::new(seed);
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let x = V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
-        if x.norm() <= 1.0 {
-            out.push(x);
-        }
-    }
-    out
-}
+use dem_suite::{sim, uniform_ball};
 
 fn forces(method: Method, theta: f64, pos: &[V3], mass: &[f64]) -> (Vec<V3>, f64) {
     let mut g = SelfGravity::new(GravityConfig { g: 1.0, theta, softening: 0.0, method });

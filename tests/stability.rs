@@ -42,7 +42,8 @@ velocities = [[20.0, 0.0, 0.0], [-20.0, 0.0, 0.0]]
 #[test]
 fn dt_swept_upward_stops_with_a_clear_message_and_no_nan_in_the_output() {
     let dir = scratch("stability-dt");
-    let energy: &[&str] = &["total energy grew by", "with nothing in the scene to feed it", "at step", "use a time step of", "frames written before it"];
+    let energy: &[&str] =
+        &["total energy grew by", "with nothing in the scene to feed it", "at step", "use a time step of", "frames written before it"];
     let overlap: &[&str] = &["particles 0 and 1 overlap by", "beyond the limit of 0.5", "at step", "use a time step of", "frames were written"];
     for (fraction, young, caught) in [(0.01, "1.0e9", None), (0.1, "1.0e9", Some(energy)), (0.01, "1.0e7", Some(overlap))] {
         let name = format!("pair-{fraction}-{young}");

@@ -60,3 +60,16 @@ pub fn run_through_contact(s: &mut Simulation, max_steps: u64) -> bool {
     }
     touched
 }
+
+/// n points uniform in the unit ball (rejection sampling from the scene RNG).
+pub fn uniform_ball(n: usize, seed: u64) -> Vec<V3> {
+    let mut rng = dem_core::rng::Rng::new(seed);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let x = V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        if x.norm() <= 1.0 {
+            out.push(x);
+        }
+    }
+    out
+}

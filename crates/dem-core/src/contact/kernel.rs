@@ -405,10 +405,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
             deep
         });
-        let deep = deep.reduce(|| None, |a, b| match (a, b) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, y) => x.or(y),
-        });
+        let deep = deep.reduce(
+            || None,
+            |a, b| match (a, b) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            },
+        );
         times.pairs += t0.elapsed().as_secs_f64();
         deep
     }

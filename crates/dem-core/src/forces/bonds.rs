@@ -18,8 +18,8 @@
 //! Bond forces are computed in parallel, one per bond, then summed per particle in bond order:
 //! results do not depend on the thread count.
 
+use super::ExtraCtx;
 use crate::domain::Domain;
-use crate::neighbor::NeighborList;
 use crate::state::V3;
 use rayon::prelude::*;
 
@@ -108,30 +108,6 @@ pub struct Bonds {
     out: Vec<BondOut>,
 }
 
-/// What a bond pass reads.
-pub struct BondCtx<'a> {
-    /// Positions.
-    pub pos: &'a [V3],
-    /// Velocities seen by the dashpots.
-    pub vel: &'a [V3],
-    /// Angular velocities.
-    pub omega: &'a [V3],
-    /// Velocities that moved the particles (springs stretch by these).
-    pub vel_half: &'a [V3],
-    /// Angular velocities, likewise.
-    pub omega_half: &'a [V3],
-    /// Radii.
-    pub radius: &'a [f64],
-    /// Masses.
-    pub mass: &'a [f64],
-    /// Removed particles.
-    pub removed: &'a [bool],
-    /// Box.
-    pub domain: &'a Domain,
-    /// Step, s (0: springs not stretched, no bond breaks or forms).
-    pub dt: f64,
-}
-
 impl Bonds {
     /// No bonds yet.
     pub fn new(cfg: BondConfig, n: usize) -> Self {
@@ -151,7 +127,8 @@ impl Bonds {
     }
 
     /// Bonds every listed pair (i < j) closer than the capture distance and not bonded before.
-    pub fn form(&mut self, c: &BondCtx, nl: &NeighborList) {
+    pub fn form(&mut self, c: &ExtraCtx) {
+        let nl = c.nl;
         let cap = self.cfg.capture;
         let n = c.pos.len();
         let candidates: Vec<(u32, u32, f64)> = (0..n)
@@ -196,7 +173,7 @@ impl Bonds {
 
     /// Bond forces at the current state, added to `force` and `torque`; with dt > 0 the springs
     /// are stretched and bonds past the strain limit break (after this step's force).
-    pub fn add_forces(&mut self, c: &BondCtx, force: &mut [V3], torque: &mut [V3]) {
+    pub fn add_forces(&mut self, c: &ExtraCtx, force: &mut [V3], torque: &mut [V3]) {
         self.out.resize(self.list.len(), BondOut::default());
         let max_strain = self.cfg.max_strain;
         let newly: u64 = self

@@ -9,7 +9,7 @@ pub mod self_gravity;
 use crate::domain::Domain;
 use crate::neighbor::NeighborList;
 use crate::state::V3;
-use bonds::{BondConfig, BondCtx, Bonds, Formation};
+use bonds::{BondConfig, Bonds, Formation};
 use cohesion::{Cohesion, CohesionConfig};
 use self_gravity::{GravityConfig, SelfGravity};
 
@@ -66,21 +66,6 @@ pub struct ExtraCtx<'a> {
     pub dt: f64,
 }
 
-fn bond_ctx<'a>(c: &ExtraCtx<'a>) -> BondCtx<'a> {
-    BondCtx {
-        pos: c.pos,
-        vel: c.vel,
-        omega: c.omega,
-        vel_half: c.vel_half,
-        omega_half: c.omega_half,
-        radius: c.radius,
-        mass: c.mass,
-        removed: c.removed,
-        domain: c.domain,
-        dt: c.dt,
-    }
-}
-
 /// The switched-on force modules and their per-particle sums.
 #[derive(Clone, Debug)]
 pub struct Extra {
@@ -124,11 +109,10 @@ impl Extra {
         let first = !self.started;
         self.start(c);
         if let Some(b) = self.bonds.as_mut() {
-            let bc = bond_ctx(c);
             if !first && b.cfg.form == Formation::Contact {
-                b.form(&bc, c.nl);
+                b.form(c);
             }
-            b.add_forces(&bc, &mut self.force, &mut self.torque);
+            b.add_forces(c, &mut self.force, &mut self.torque);
         }
         if let Some(k) = self.cohesion.as_mut() {
             k.add_forces(c.pos, c.radius, c.domain, c.nl, &mut self.force);
@@ -141,7 +125,7 @@ impl Extra {
             return;
         }
         if let Some(b) = self.bonds.as_mut() {
-            b.form(&bond_ctx(c), c.nl);
+            b.form(c);
         }
         self.started = true;
     }
