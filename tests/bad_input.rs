@@ -224,7 +224,18 @@ fn hard_sphere_keys_are_checked() {
         &base.replace("positions = [", "random-velocity = { speed = 1.0 }\nvelocities = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]\npositions = ["),
         &["particles[0].random-velocity", "not both"],
     );
-    rejects("hybrid-not-yet", &base.replace("\"hard\"", "\"hybrid\""), &["simulation.integrator", "issue 9"]);
+    // the hybrid's soft contacts need a stiffness; its threshold is a fraction of a radius
+    rejects("hybrid-no-stiffness", &base.replace("\"hard\"", "\"hybrid\""), &["material[0].name", "needs `stiffness`"]);
+    rejects(
+        "hybrid-overlap",
+        &GOOD.replace("duration = 0.001", "duration = 0.001\nintegrator = \"hybrid\"\nhybrid-overlap = 0.5"),
+        &["simulation.hybrid-overlap", "(0, 0.2]"],
+    );
+    rejects(
+        "soft-hybrid-overlap",
+        &GOOD.replace("duration = 0.001", "duration = 0.001\nhybrid-overlap = 0.01"),
+        &["simulation.hybrid-overlap", "integrator = \"hybrid\""],
+    );
 }
 
 #[test]

@@ -165,6 +165,12 @@ fn print_check(s: &Scene) {
             if s.dt_auto { format!("auto, {} of t_c", s.dt_fraction) } else { "fixed".into() },
             s.contact_time.t_c / s.dt
         );
+        if sim.is_hybrid() {
+            out!(
+                "hybrid rule      approaches that would overlap a soft contact by more than {} of the smaller radius are hard-sphere impacts",
+                s.hybrid_overlap
+            );
+        }
     }
     out!("steps            {steps} over {} s", s.duration);
     out!("frames           {}", (s.duration / s.output.interval).floor() as u64 + 1);
@@ -438,7 +444,8 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
         let us = |x: f64| x * 1e6 / ps;
         if let Some(h) = sim.hard_counts() {
             out!(
-                "  impacts: {} pair, {} wall ({:.3e} per s of run time), {} made elastic by the collapse rule, {} neighbour builds ({} mid-step)",
+                "  {}impacts: {} pair, {} wall ({:.3e} per s of run time), {} made elastic by the collapse rule, {} neighbour builds ({} mid-step)",
+                if sim.is_hybrid() { "hard-sphere " } else { "" },
                 h.pair,
                 h.wall,
                 (h.pair + h.wall) as f64 / stepping.as_secs_f64().max(1e-12),
@@ -453,7 +460,11 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
                 us(t.particles),
                 us(t.drift)
             );
-        } else {
+        }
+        if !sim.is_hard() {
+            if sim.is_hybrid() {
+                out!("  (hybrid: the impact prediction is in pairs, the impacts in walls+sums+kick, the event-driven drift in drift)");
+            }
             out!(
                 "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
                 us(t.drift),

@@ -216,6 +216,11 @@ impl PairTable {
         &self.walls[w * self.n + a as usize]
     }
 
+    /// Every entry, pairs and walls.
+    pub fn all(&self) -> impl Iterator<Item = &PairParams> {
+        self.params.iter().chain(self.walls.iter())
+    }
+
     /// Parameters of the pair (a, b).
     #[inline]
     pub fn get(&self, a: u32, b: u32) -> &PairParams {

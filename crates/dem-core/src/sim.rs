@@ -4,6 +4,7 @@ use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, 
 use crate::diag::StageTimes;
 use crate::domain::Domain;
 use crate::forces::{Extra, ExtraCtx};
+use crate::hard::hybrid::Hybrid;
 use crate::hard::{HardCounts, HardState, World};
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
@@ -138,8 +139,10 @@ pub struct Simulation {
     pub(crate) stuck_list: Vec<usize>,
     /// Worker pool for callers outside any rayon pool (tests, Python), built on first use.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
-    /// The hard-sphere integrator's state (`None` for soft-sphere runs).
+    /// The hard-sphere integrator's state (`None` for soft-sphere and hybrid runs).
     hard: Option<Box<HardState>>,
+    /// The hybrid integrator's event-driven drift (`None` unless `integrator = "hybrid"`).
+    hybrid: Option<Box<HardState>>,
     /// Self-gravity, bonds and cohesion (`None` when the scene uses none of them).
     pub extra: Option<Box<Extra>>,
 }
@@ -147,14 +150,20 @@ pub struct Simulation {
 impl Simulation {
     /// Builds the simulation of a validated scene, choosing the contact kernel once.
     pub fn new(scene: &Scene) -> Self {
-        let kernel = build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
+        let mut kernel =
+            build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
+        let table = PairTable::new(&scene.materials, &scene.overrides).with_walls(&scene.materials, &scene.walls);
+        let rule = Hybrid::new(scene.materials[0].normal, scene.hybrid_overlap, &table, &scene.particles);
+        if scene.integrator == Integrator::Hybrid {
+            kernel.set_hybrid(rule);
+        }
         let n = scene.particles.len();
         let mut sim = Simulation {
             particles: scene.particles.clone(),
             walls: scene.walls.clone(),
             domain: scene.domain.clone(),
             materials: scene.materials.clone(),
-            table: PairTable::new(&scene.materials, &scene.overrides).with_walls(&scene.materials, &scene.walls),
+            table,
             gravity: scene.gravity,
             dt: scene.dt,
             time: 0.0,
@@ -173,6 +182,11 @@ impl Simulation {
             stuck_list: vec![],
             pool: None,
             hard: (scene.integrator == Integrator::Hard).then(|| Box::new(HardState::new(scene.hard, scene.skin, n))),
+            hybrid: (scene.integrator == Integrator::Hybrid).then(|| {
+                let mut h = HardState::new(scene.hard, scene.skin, n);
+                h.hybrid = Some(rule);
+                Box::new(h)
+            }),
             extra: Extra::new(&scene.extra, n).map(Box::new),
         };
         if scene.extra.bonds.is_some() {
@@ -191,6 +205,9 @@ impl Simulation {
         if self.hard.is_some() {
             return "hard spheres (eps_n, eps_t impulses; exact parabolas between impacts)".into();
         }
+        if let Some(h) = self.hybrid.as_ref().and_then(|h| h.hybrid) {
+            return format!("hybrid: {}; approaches faster than a {} % overlap are eps_n, eps_t impulses", self.kernel.describe(), 100.0 * h.overlap);
+        }
         self.kernel.describe()
     }
 
@@ -207,9 +224,9 @@ impl Simulation {
         self.hard.as_ref().map_or(self.nl.builds, |h| h.builds())
     }
 
-    /// Impact counters of a hard-sphere run (`None` for soft spheres).
+    /// Impact counters of a hard-sphere or hybrid run (`None` for soft spheres).
     pub fn hard_counts(&self) -> Option<HardCounts> {
-        self.hard.as_ref().map(|h| h.counts)
+        self.hard.as_ref().or(self.hybrid.as_ref()).map(|h| h.counts)
     }
 
     /// Runs later steps on a pool of `n` worker threads (results do not depend on n).
@@ -223,7 +240,7 @@ impl Simulation {
     /// evaluated afresh and the neighbour list is rebuilt before the next step.
     pub fn state_changed(&mut self) {
         self.forces_ready = false;
-        if let Some(h) = self.hard.as_mut() {
+        for h in [self.hard.as_mut(), self.hybrid.as_mut()].into_iter().flatten() {
             h.invalidate();
         }
     }
@@ -238,7 +255,7 @@ impl Simulation {
 
     /// Restores the hard-sphere counters (pair, wall, collapsed, resyncs).
     pub(crate) fn set_hard_counts(&mut self, c: [u64; 4]) {
-        if let Some(h) = self.hard.as_mut() {
+        if let Some(h) = self.hard.as_mut().or(self.hybrid.as_mut()) {
             h.counts = HardCounts { pair: c[0], wall: c[1], collapsed: c[2], resyncs: c[3] };
         }
     }
@@ -249,6 +266,9 @@ impl Simulation {
         if let Some(h) = self.hard.as_mut() {
             h.invalidate();
         } else {
+            if let Some(h) = self.hybrid.as_mut() {
+                h.invalidate();
+            }
             self.v_max = 0.0;
             let p = &self.particles;
             self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
@@ -260,6 +280,20 @@ impl Simulation {
     /// True for a hard-sphere run.
     pub fn is_hard(&self) -> bool {
         self.hard.is_some()
+    }
+
+    /// True for a hybrid run.
+    pub fn is_hybrid(&self) -> bool {
+        self.hybrid.is_some()
+    }
+
+    /// The integrator's scene name: "soft", "hard" or "hybrid".
+    pub fn integrator_name(&self) -> &'static str {
+        match (self.is_hard(), self.is_hybrid()) {
+            (true, _) => "hard",
+            (_, true) => "hybrid",
+            _ => "soft",
+        }
     }
 
     fn update_neighbors(&mut self, max_disp2: f64) {
@@ -403,10 +437,9 @@ impl Simulation {
         self.steps_on_pool(n)
     }
 
-    fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
-        if self.hard.is_some() {
-            return self.hard_steps(n);
-        }
+    /// The forces of the current state, without advancing any spring (before the first step and
+    /// after the state was edited).
+    fn initial_forces(&mut self) {
         if !self.forces_ready {
             self.vel_pred.clone_from(&self.particles.vel);
             self.omega_pred.clone_from(&self.particles.omega);
@@ -416,6 +449,18 @@ impl Simulation {
             self.finish_pass(Finish::None);
             self.forces_ready = true;
         }
+    }
+
+    fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
+        if self.hard.is_some() {
+            return self.hard_steps(n);
+        }
+        if let Some(mut h) = self.hybrid.take() {
+            let res = self.hybrid_steps(&mut h, n);
+            self.hybrid = Some(h);
+            return res;
+        }
+        self.initial_forces();
         let t0 = Instant::now();
         let (mut v_max, mut disp2) = ss::kick_drift(
             &mut self.particles,
@@ -460,6 +505,62 @@ impl Simulation {
         Ok(())
     }
 
+    /// Hybrid steps ([`crate::hard::hybrid`]): the soft-sphere leapfrog whose drift is the
+    /// hard-sphere event loop in a field-free world (the uniform field is in the kicks, as in the
+    /// soft integrator), so approaches faster than their threshold become impulses.
+    fn hybrid_steps(&mut self, h: &mut HardState, n: u64) -> Result<(), StepError> {
+        self.initial_forces();
+        for _ in 0..n {
+            let (a, b) = (self.step_count as f64 * self.dt, (self.step_count + 1) as f64 * self.dt);
+            let t0 = Instant::now();
+            ss::kick(&mut self.particles, self.dt, self.special_walls.then_some(&self.frozen[..]));
+            self.times.drift += t0.elapsed().as_secs_f64();
+            let mut w = World {
+                p: &mut self.particles,
+                walls: &self.walls,
+                domain: &self.domain,
+                table: &self.table,
+                gravity: V3::zeros(),
+                frozen: &mut self.frozen,
+                stuck: &mut self.stuck,
+                stuck_list: &mut self.stuck_list,
+            };
+            if let Err(e) = h.step(&mut w, a, b, self.dt, self.step_count, &mut self.times) {
+                self.forces_ready = false;
+                return Err(e);
+            }
+            let t0 = Instant::now();
+            let predict = self.damping_velocity == DampingVelocity::Predicted;
+            let frozen = self.special_walls.then_some(&self.frozen[..]);
+            let (v_max, disp2) =
+                ss::predict(&self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred, self.nl.reference(), frozen);
+            self.times.drift += t0.elapsed().as_secs_f64();
+            self.v_max = v_max;
+            self.time = b;
+            self.update_neighbors(disp2);
+            if let Some(pair) = self.pair_pass(true) {
+                self.forces_ready = false;
+                return Err(self.deep_overlap(pair));
+            }
+            self.extra_pass(true);
+            let out = self.finish_pass(Finish::Kick);
+            self.step_count += 1;
+            if let Some(i) = out.bad {
+                return Err(StepError::NonFinite {
+                    id: self.particles.id[i],
+                    step: self.step_count,
+                    time: self.time,
+                    dt: self.dt,
+                    safe: 0.25 * self.dt,
+                });
+            }
+            if self.special_walls {
+                self.wall_events(self.time);
+            }
+        }
+        Ok(())
+    }
+
     /// Hard-sphere steps. With self-gravity each step is a kick-drift-kick leapfrog (Richardson
     /// et al. 2011): half a kick of the module forces, the event-driven drift (exact parabolas in
     /// the uniform field, impacts in time order), the forces at the new positions, half a kick.
@@ -487,7 +588,7 @@ impl Simulation {
                 stuck: &mut self.stuck,
                 stuck_list: &mut self.stuck_list,
             };
-            res = h.step(&mut w, a, b, self.step_count, &mut self.times);
+            res = h.step(&mut w, a, b, self.dt, self.step_count, &mut self.times);
             if res.is_err() {
                 break;
             }

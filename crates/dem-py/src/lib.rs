@@ -597,7 +597,7 @@ impl Simulation {
             d.set_item("bonds", o.bonds)?;
             d.set_item("broken_bonds", o.broken_bonds)?;
         }
-        if self.engine()?.is_hard() {
+        if self.engine()?.hard_counts().is_some() {
             d.set_item("collisions", o.collisions)?;
             d.set_item("collapsed", o.collapsed)?;
         }

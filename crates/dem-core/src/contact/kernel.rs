@@ -3,6 +3,7 @@
 use super::laws::*;
 use crate::diag::StageTimes;
 use crate::domain::Domain;
+use crate::hard::hybrid::Hybrid;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList};
 use crate::state::V3;
@@ -176,6 +177,9 @@ pub trait StepKernel: Send + Sync {
     /// Restores saved history onto a freshly built list (entries absent from `records` start
     /// fresh).
     fn load_history(&mut self, nl: &NeighborList, records: &[HistoryRecord]);
+    /// Switches the hybrid rule on: a pair that touches only within the step (no overlap at the
+    /// force time) while approaching or separating faster than its threshold gets no force.
+    fn set_hybrid(&mut self, rule: Hybrid);
 }
 
 /// One pair's or wall contact's saved history.
@@ -222,6 +226,9 @@ struct Laws<N, T, R, W> {
     tan: T,
     roll: R,
     twist: W,
+    /// Under the hybrid rule, approaches and separations faster than their threshold are the
+    /// event-driven drift's impulses: no window force for them.
+    hybrid: Option<Hybrid>,
 }
 
 struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
@@ -271,6 +278,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         w_n: V3,
         r_eff: f64,
         mu: f64,
+        r_min: f64,
         dt: f64,
         h: &mut Hist<T, R, W>,
         p: &PairParams,
@@ -283,6 +291,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let nf = if x0 >= 0.0 && x1 >= 0.0 && x > 0.0 {
             self.normal.force(x, vn, r_eff, mu, p)
         } else if x0.max(x1) > 0.0 && dt > 0.0 {
+            if let Some(h) = &self.hybrid {
+                if x <= 0.0 && vn * vn > h.threshold2(p, mu, r_eff, r_min) {
+                    return None; // an impact of the drift, just before or after it
+                }
+            }
             self.normal.window(x0, x1, dt, r_eff, mu, p)
         } else {
             return None;
@@ -323,7 +336,22 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let (mi, mj) = (ctx.mass[i], ctx.mass[j]);
         let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
         let p = ctx.table.get(ctx.material[i], ctx.material[j]);
-        self.contact(n, x, l_p, l_n, ctx.vel[i] - ctx.vel[j], ctx.omega[i], ctx.omega[j], ri * rj / (ri + rj), mi * mj / (mi + mj), ctx.dt, h, p, e)
+        self.contact(
+            n,
+            x,
+            l_p,
+            l_n,
+            ctx.vel[i] - ctx.vel[j],
+            ctx.omega[i],
+            ctx.omega[j],
+            ri * rj / (ri + rj),
+            mi * mj / (mi + mj),
+            ri.min(rj),
+            ctx.dt,
+            h,
+            p,
+            e,
+        )
     }
 
     #[inline(always)]
@@ -334,7 +362,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let x = b.r - sp.dist;
         let p = table.wall(w, b.mat);
         let dv = b.v - wall.velocity_at(&sp.point);
-        self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, dt, h, p, e).map(|o| (o, x))
+        self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, b.r, dt, h, p, e).map(|o| (o, x))
     }
 }
 
@@ -610,6 +638,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         out
     }
 
+    fn set_hybrid(&mut self, rule: Hybrid) {
+        self.laws.hybrid = Some(rule);
+    }
+
     fn load_history(&mut self, nl: &NeighborList, records: &[HistoryRecord]) {
         let n = nl.start.len().saturating_sub(1);
         self.pair_hist = vec![Default::default(); nl.nbr.len()];
@@ -641,7 +673,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bool, twisting: bool) -> Box<dyn StepKernel> {
     fn mk<N: Normal, T: Tangential, R: Rolling, W: Twisting>(n: N, t: T, r: R, w: W, names: [&'static str; 4]) -> Box<dyn StepKernel> {
         Box::new(Kernel {
-            laws: Laws { normal: n, tan: t, roll: r, twist: w },
+            laws: Laws { normal: n, tan: t, roll: r, twist: w, hybrid: None },
             names,
             pair_hist: vec![],
             pair_out: vec![],

@@ -22,6 +22,7 @@
 //! elastic (eps_n = eps_t = 1) and counted; more than `max_collisions_per_step` impacts in one step
 //! stop the run with an error naming the busiest particle.
 
+pub mod hybrid;
 pub mod toi;
 
 use crate::diag::StageTimes;
@@ -31,6 +32,7 @@ use crate::neighbor::NeighborList;
 use crate::sim::{StepError, Stuck};
 use crate::state::{Particles, V3};
 use crate::walls::{rotate, Geometry, Wall, WallMode};
+use hybrid::Hybrid;
 use rayon::prelude::*;
 use std::collections::BinaryHeap;
 use std::time::Instant;
@@ -108,6 +110,8 @@ pub struct HardState {
     disp2: f64,
     /// Speed no particle may exceed during the current step, m/s.
     v_bound: f64,
+    /// The hybrid rule (`None` for pure hard spheres).
+    pub(crate) hybrid: Option<Hybrid>,
 }
 
 /// Everything a prediction reads.
@@ -121,6 +125,10 @@ struct View<'a> {
     nl: &'a NeighborList,
     owner: &'a [u32],
     count: &'a [u32],
+    table: &'a PairTable,
+    hybrid: Option<&'a Hybrid>,
+    /// The step's speed bound.
+    v_bound: f64,
 }
 
 impl View<'_> {
@@ -152,11 +160,36 @@ impl View<'_> {
         let d = self.domain.delta(&xi, &xj);
         let w = vi - vj;
         let sigma = p.radius[i] + p.radius[j];
+        let a = match (self.frozen[i], self.frozen[j]) {
+            (false, true) => self.g,
+            (true, false) => -self.g,
+            _ => V3::zeros(),
+        };
+        // hybrid: only approaches faster than the pair's threshold are impacts
+        let slow2 = match self.hybrid {
+            Some(h) => {
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let (mi, mj) = (p.mass[i], p.mass[j]);
+                let mu = if self.frozen[j] {
+                    mi
+                } else if self.frozen[i] {
+                    mj
+                } else {
+                    mi * mj / (mi + mj)
+                };
+                let u2 = h.threshold2(self.table.get(p.material[i], p.material[j]), mu, ri * rj / (ri + rj), ri.min(rj));
+                let bound = w.norm() + a.norm() * (t_end - t);
+                if bound * bound <= u2 {
+                    return None;
+                }
+                u2
+            }
+            None => -1.0,
+        };
         let tau = if self.frozen[i] == self.frozen[j] {
             toi::pair(&d, &w, sigma, t_end - t)?
         } else {
             // one stuck particle: the relative motion is a parabola
-            let a = if self.frozen[j] { self.g } else { -self.g };
             let eval = |s: f64| {
                 let r = d + w * s + a * (0.5 * s * s);
                 let dist = r.norm();
@@ -167,6 +200,13 @@ impl View<'_> {
                 _ => return None,
             }
         };
+        if slow2 >= 0.0 {
+            let r = d + w * tau + a * (0.5 * tau * tau);
+            let un = (w + a * tau).dot(&r) / r.norm();
+            if un * un <= slow2 {
+                return None; // a soft contact
+            }
+        }
         Some(self.event(t + tau, i, j as u32))
     }
 
@@ -178,6 +218,19 @@ impl View<'_> {
         let g = self.g;
         let window = t_end - t;
         let m = &wall.motion;
+        // hybrid: only approaches faster than the threshold against this wall are impacts
+        let slow2 = match self.hybrid {
+            Some(h) => {
+                let u2 = h.threshold2(self.table.wall(w, self.p.material[i]), self.p.mass[i], s, s);
+                let bound = (v0 - m.velocity).norm() + g.norm() * window + wall.max_normal_speed();
+                if bound * bound <= u2 {
+                    return None;
+                }
+                u2
+            }
+            None => -1.0,
+        };
+        let fast = |un: f64| slow2 < 0.0 || un * un > slow2;
         if matches!(wall.geometry, Geometry::Plane) && m.amplitude == 0.0 {
             // gap along the normal: a quadratic (the plane's spin does not move its surface)
             let o = wall.origin_at(t);
@@ -185,7 +238,7 @@ impl View<'_> {
             let side = if h0 >= 0.0 { 1.0 } else { -1.0 };
             let n = wall.orient * side;
             let tau = toi::quadratic_gap(0.5 * g.dot(&n), (v0 - m.velocity).dot(&n), h0.abs() - s, window)?;
-            return Some(self.event(t + tau, i, WALL | w as u32));
+            return fast((v0 + g * tau - m.velocity).dot(&n)).then(|| self.event(t + tau, i, WALL | w as u32));
         }
         let eval = |tau: f64| {
             let x = x0 + v0 * tau + g * (0.5 * tau * tau);
@@ -197,7 +250,7 @@ impl View<'_> {
         };
         let lipschitz = v0.norm() + g.norm() * window + wall.max_normal_speed();
         match toi::first_root(eval, lipschitz, window, 1e-12 * s) {
-            Hit::At(tau) => Some(self.event(t + tau, i, WALL | w as u32)),
+            Hit::At(tau) => fast(eval(tau).df).then(|| self.event(t + tau, i, WALL | w as u32)),
             Hit::Recheck(tau) => Some(self.event(t + tau, i, RECHECK)),
             Hit::None => None,
         }
@@ -208,6 +261,12 @@ impl View<'_> {
     fn particle(&self, i: usize, t: f64, t_end: f64, all: bool, out: &mut Vec<Event>) {
         if self.p.removed[i] {
             return;
+        }
+        if let Some(h) = self.hybrid {
+            // no approach of i can reach the lowest threshold within the step
+            if self.p.vel[i].norm() + self.v_bound <= h.floor {
+                return;
+            }
         }
         let nl = self.nl;
         for &j in &nl.nbr[nl.start[i] as usize..nl.start[i + 1] as usize] {
@@ -239,6 +298,7 @@ impl HardState {
             heap: BinaryHeap::new(),
             disp2: f64::INFINITY,
             v_bound: 0.0,
+            hybrid: None,
         }
     }
 
@@ -277,6 +337,9 @@ impl HardState {
             nl: &self.nl,
             owner: &self.owner,
             count: &self.count,
+            table: w.table,
+            hybrid: self.hybrid.as_ref(),
+            v_bound: self.v_bound,
         }
     }
 
@@ -348,15 +411,14 @@ impl HardState {
         self.heap.extend(buf.drain(..));
     }
 
-    /// One step from t0 to t1.
-    pub(crate) fn step(&mut self, w: &mut World, t0: f64, t1: f64, step: u64, times: &mut StageTimes) -> Result<(), StepError> {
+    /// One step from t0 to t1 (= t0 + dt up to round-off).
+    pub(crate) fn step(&mut self, w: &mut World, t0: f64, t1: f64, dt: f64, step: u64, times: &mut StageTimes) -> Result<(), StepError> {
         let clock = Instant::now();
         let n = w.p.len();
         if self.t_loc.len() != n {
             self.t_loc = vec![t0; n];
             self.count = vec![0; n];
         }
-        let dt = t1 - t0;
         self.v_bound = Self::speed_bound(w, dt);
         let wall_disp = if w.walls.is_empty() { 0.0 } else { self.nl.wall_drift(w.walls, t0) };
         let widened = self.fit_skin(self.v_bound * dt);
@@ -456,7 +518,9 @@ impl HardState {
                 if p.removed[i] {
                     return (0.0, usize::MAX);
                 }
-                let h = t1 - t_loc[i];
+                // a particle untouched since the step began moves by exactly dt (t1 - t0 can differ
+                // from dt by round-off), so a hybrid step without impacts is the soft leapfrog's
+                let h = if t_loc[i] == t0 { dt } else { t1 - t_loc[i] };
                 if frozen[i] {
                     *x += *v * h;
                 } else {
@@ -487,9 +551,25 @@ impl HardState {
         self.disp2 = disp2;
         times.drift += processed.elapsed().as_secs_f64();
         if bad != usize::MAX {
-            return Err(StepError::NonFinite { id: p.id[bad], step: step + 1, time: t1, dt: t1 - t0, safe: 0.25 * (t1 - t0) });
+            return Err(StepError::NonFinite { id: p.id[bad], step: step + 1, time: t1, dt, safe: 0.25 * dt });
         }
         Ok(())
+    }
+
+    /// The impulse from its normal and tangential parts. Under the hybrid rule the tangential part
+    /// is limited to mu_s times the normal one (Coulomb sliding during the impact, as the soft
+    /// contacts' friction limits their tangential force); pure hard spheres use eps_t alone.
+    #[inline]
+    fn coulomb(&self, j_n: V3, j_t: V3, mu_s: f64) -> V3 {
+        if self.hybrid.is_none() {
+            return j_n + j_t;
+        }
+        let (lim, jt) = (mu_s * j_n.norm(), j_t.norm());
+        if jt > lim {
+            j_n + j_t * (lim / jt)
+        } else {
+            j_n + j_t
+        }
     }
 
     /// The eps_n / eps_t impulse between particles i and j (both at the impact time). A stuck
@@ -525,7 +605,7 @@ impl HardState {
         let inv_t = inv_n + si * si * ii + sj * sj * ij;
         let u_n = n * un;
         let u_t = u - u_n;
-        let jimp = u_n * (-(1.0 + en) / inv_n) + u_t * (-(1.0 - et) / inv_t);
+        let jimp = self.coulomb(u_n * (-(1.0 + en) / inv_n), u_t * (-(1.0 - et) / inv_t), pp.mu_s);
         p.vel[i] += jimp * mi;
         p.vel[j] -= jimp * mj;
         p.omega[i] += (n * -si).cross(&jimp) * ii;
@@ -581,7 +661,7 @@ impl HardState {
         let inv_t = mi + s * s * ii;
         let u_n = n * un;
         let u_t = u - u_n;
-        let jimp = u_n * (-(1.0 + en) / mi) + u_t * (-(1.0 - et) / inv_t);
+        let jimp = self.coulomb(u_n * (-(1.0 + en) / mi), u_t * (-(1.0 - et) / inv_t), pp.mu_s);
         p.vel[i] += jimp * mi;
         p.omega[i] += (n * -s).cross(&jimp) * ii;
         p.vel[i].norm() > self.v_bound

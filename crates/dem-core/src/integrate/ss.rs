@@ -71,3 +71,48 @@ pub fn kick_drift(
         .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
     (v2.sqrt(), d2)
 }
+
+/// The opening half kick alone (the hybrid integrator drifts by events in between): v += F/m dt/2,
+/// w += T/I dt/2, skipping particles flagged in `frozen`.
+pub fn kick(p: &mut Particles, dt: f64, frozen: Option<&[bool]>) {
+    let h = 0.5 * dt;
+    let (force, torque, mass, inertia) = (&p.force, &p.torque, &p.mass, &p.inertia);
+    p.vel.par_iter_mut().zip(p.omega.par_iter_mut()).enumerate().with_min_len(MIN_LEN).for_each(|(i, (v, w))| {
+        if !frozen.is_some_and(|f| f[i]) {
+            *v += force[i] * (h / mass[i]);
+            *w += torque[i] * (h / inertia[i]);
+        }
+    });
+}
+
+/// After a drift: the dashpot velocities (as [`open_step`] sets them, from the half-step velocities
+/// and the forces of the step's start), the largest of their speeds and the largest squared
+/// displacement from `x_ref` (infinite when it does not match).
+#[allow(clippy::too_many_arguments)]
+pub fn predict(
+    p: &Particles,
+    dt: f64,
+    domain: &Domain,
+    predict: bool,
+    vp: &mut [V3],
+    wp: &mut [V3],
+    x_ref: &[V3],
+    frozen: Option<&[bool]>,
+) -> (f64, f64) {
+    let have_ref = x_ref.len() == p.pos.len();
+    let h = 0.5 * dt;
+    let (v2, d2) = vp
+        .par_iter_mut()
+        .zip(wp.par_iter_mut())
+        .enumerate()
+        .with_min_len(MIN_LEN)
+        .map(|(i, (vp, wp))| {
+            let still = !predict || frozen.is_some_and(|f| f[i]);
+            *vp = if still { p.vel[i] } else { p.vel[i] + p.force[i] * (h / p.mass[i]) };
+            *wp = if still { p.omega[i] } else { p.omega[i] + p.torque[i] * (h / p.inertia[i]) };
+            let disp2 = if have_ref { domain.delta(&p.pos[i], &x_ref[i]).norm_squared() } else { f64::INFINITY };
+            (vp.norm_squared(), disp2)
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    (v2.sqrt(), d2)
+}

@@ -135,7 +135,7 @@ impl H5mdWriter {
         params.new_attr::<VarLenUnicode>().shape(()).create("scene_file").map_err(err)?.write_scalar(&vstr(&scene_path)).map_err(err)?;
         params.new_attr::<f64>().shape(()).create("dt").map_err(err)?.write_scalar(&sim.dt).map_err(err)?;
         params.new_attr_builder().with_data(sim.gravity.as_slice()).create("gravity").map_err(err)?;
-        let integrator = if sim.is_hard() { "hard" } else { "soft" };
+        let integrator = sim.integrator_name();
         params.new_attr::<VarLenUnicode>().shape(()).create("integrator").map_err(err)?.write_scalar(&vstr(integrator)).map_err(err)?;
         // walls: one group each with type, frame, motion, drawing attributes and shape parameters
         let walls = params.create_group("walls").map_err(err)?;

@@ -34,6 +34,8 @@ pub enum Integrator {
     Soft,
     /// Hard spheres: instantaneous impacts predicted within each step.
     Hard,
+    /// Soft spheres whose fast approaches are hard-sphere impacts ([`crate::hard::hybrid`]).
+    Hybrid,
 }
 
 /// Output formats.
@@ -108,6 +110,8 @@ pub struct Scene {
     pub walls: Vec<Wall>,
     /// The integrator.
     pub integrator: Integrator,
+    /// The hybrid threshold overlap, as a fraction of the smaller radius.
+    pub hybrid_overlap: f64,
     /// Hard-sphere settings (collapse rule, impact cap).
     pub hard: crate::hard::HardConfig,
     /// Whether any pair has friction, rolling or twisting resistance (picks the kernel).

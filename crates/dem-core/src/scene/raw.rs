@@ -70,6 +70,7 @@ pub struct RawSimulation {
     pub impact_speed: Option<f64>,
     pub collapse_speed: Option<f64>,
     pub max_collisions_per_step: Option<u64>,
+    pub hybrid_overlap: Option<f64>,
     pub separate_overlaps: Option<bool>,
 }
 

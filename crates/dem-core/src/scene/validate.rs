@@ -87,12 +87,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let integrator = match s.integrator.as_deref().unwrap_or("soft") {
         "soft" => Integrator::Soft,
         "hard" => Integrator::Hard,
-        "hybrid" => {
-            c.bad("simulation.integrator", "the hybrid integrator is not built yet (issue 9); valid now: \"soft\", \"hard\"");
-            Integrator::Soft
-        }
+        "hybrid" => Integrator::Hybrid,
         other => {
-            c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\" (default), \"hard\""));
+            c.bad("simulation.integrator", format!("unknown integrator \"{other}\"; valid: \"soft\" (default), \"hard\", \"hybrid\""));
             Integrator::Soft
         }
     };
@@ -143,12 +140,23 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     if let Some(k) = s.max_collisions_per_step {
         c.check(k > 0, "simulation.max-collisions-per-step", "must be at least 1");
     }
-    if !hard {
-        for (v, k) in [(s.collapse_speed.is_some(), "collapse-speed"), (s.max_collisions_per_step.is_some(), "max-collisions-per-step")] {
-            if v {
-                c.bad(format!("simulation.{k}"), "applies to `integrator = \"hard\"` only");
-            }
+    let hybrid = integrator == Integrator::Hybrid;
+    if !hard && s.collapse_speed.is_some() {
+        c.bad("simulation.collapse-speed", "applies to `integrator = \"hard\"` only");
+    }
+    if !hard && !hybrid && s.max_collisions_per_step.is_some() {
+        c.bad("simulation.max-collisions-per-step", "applies to `integrator = \"hard\"` and `\"hybrid\"` only");
+    }
+    let hybrid_overlap = s.hybrid_overlap.unwrap_or(crate::hard::hybrid::DEFAULT_OVERLAP);
+    if s.hybrid_overlap.is_some() {
+        if !hybrid {
+            c.bad("simulation.hybrid-overlap", "applies to `integrator = \"hybrid\"` only");
         }
+        c.check(
+            hybrid_overlap.is_finite() && hybrid_overlap > 0.0 && hybrid_overlap <= 0.2,
+            "simulation.hybrid-overlap",
+            "must be in (0, 0.2]: the overlap (a fraction of the smaller radius) a soft contact reaches at the speed above which approaches are hard-sphere impacts",
+        );
     }
     c.check(overlap_tol >= 0.0, "simulation.overlap-tolerance", "must be >= 0 (a fraction of the smaller radius)");
 
@@ -652,7 +660,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
     let mut contact_time = if hard {
         ContactTime { t_c: f64::INFINITY, pair: "none (hard spheres)".into() }
     } else {
-        shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed)
+        shortest_contact(&materials, &table, &particles, &walls, gravity, s.impact_speed, hybrid.then_some(hybrid_overlap))
     };
     if let (Some(b), false) = (&extra.bonds, particles.is_empty()) {
         // a bond between the smallest, lightest particles oscillates fastest: pi / omega is its
@@ -743,8 +751,10 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         particles,
         walls,
         integrator,
+        hybrid_overlap,
         hard: HardConfig {
-            collapse_speed: s.collapse_speed.unwrap_or(gravity.norm() * dt),
+            // the hybrid's impacts are all faster than their thresholds: no collapse rule
+            collapse_speed: if hybrid { 0.0 } else { s.collapse_speed.unwrap_or(gravity.norm() * dt) },
             max_collisions_per_step: s.max_collisions_per_step.unwrap_or(1000 + 100 * n_particles as u64),
         },
         uses_friction: uses.0,
@@ -1113,8 +1123,18 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, ball: Option<(V3, f64)>, radii: &
 /// particles. Hooke: t_c = pi / (omega_0 sqrt(1 - zeta^2)), omega_0 = sqrt(k_N / mu) (pi / omega_0
 /// when critically damped). Hertz: the elastic t_c = 2.868 (mu^2 / (R* E*^2 v))^(1/5) at a reference
 /// impact speed v: `simulation.impact-speed` if given, else the largest of the initial speeds (wall
-/// speeds included), sqrt(2 |g| H) over the particles' height range H, and 0.1 m/s.
-fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, walls: &[Wall], gravity: V3, impact_speed: Option<f64>) -> ContactTime {
+/// speeds included), sqrt(2 |g| H) over the particles' height range H, and 0.1 m/s. Under the
+/// hybrid rule (`hybrid` = its threshold overlap) no soft contact is faster than the pair's
+/// threshold speed, so v is at most that.
+fn shortest_contact(
+    materials: &[Material],
+    table: &PairTable,
+    p: &Particles,
+    walls: &[Wall],
+    gravity: V3,
+    impact_speed: Option<f64>,
+    hybrid: Option<f64>,
+) -> ContactTime {
     let nm = materials.len();
     let mut smallest: Vec<Option<(f64, f64)>> = vec![None; nm]; // (mass, radius) of the smallest particle
     for i in 0..p.len() {
@@ -1128,7 +1148,7 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
         vmax.max(fall_speed(p, gravity)).max(0.1)
     });
     let mut best = ContactTime { t_c: f64::INFINITY, pair: String::new() };
-    let mut consider = |a: usize, b: usize, mu: f64, r_eff: f64, label: String| {
+    let mut consider = |a: usize, b: usize, mu: f64, r_eff: f64, r_min: f64, label: String| {
         let pp = table.get(a as u32, b as u32);
         let t = match materials[a].normal {
             NormalLaw::Hooke => {
@@ -1142,7 +1162,14 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
             }
             NormalLaw::Hertz => {
                 let e_star = 0.75 * pp.k_n;
-                2.868 * (mu * mu / (r_eff * e_star * e_star * v_ref)).powf(0.2)
+                let v = match hybrid {
+                    Some(overlap) => {
+                        let rule = crate::hard::hybrid::Hybrid { law: NormalLaw::Hertz, overlap, floor: 0.0 };
+                        v_ref.min(rule.threshold2(pp, mu, r_eff, r_min).sqrt())
+                    }
+                    None => v_ref,
+                };
+                2.868 * (mu * mu / (r_eff * e_star * e_star * v)).powf(0.2)
             }
         };
         if t < best.t_c {
@@ -1155,12 +1182,12 @@ fn shortest_contact(materials: &[Material], table: &PairTable, p: &Particles, wa
         };
         for b in a..nm {
             if let Some((mb, rb)) = smallest[b] {
-                consider(a, b, ma * mb / (ma + mb), ra * rb / (ra + rb), format!("{}-{}", materials[a].name, materials[b].name));
+                consider(a, b, ma * mb / (ma + mb), ra * rb / (ra + rb), ra.min(rb), format!("{}-{}", materials[a].name, materials[b].name));
             }
         }
         for w in walls {
             let b = w.material.map(|m| m as usize).unwrap_or(a);
-            consider(a, b, ma, ra, format!("{}-{}", materials[a].name, w.name));
+            consider(a, b, ma, ra, ra, format!("{}-{}", materials[a].name, w.name));
         }
     }
     best

@@ -1,0 +1,66 @@
+//! The hybrid rule (`integrator = "hybrid"`): which approaches are hard-sphere impacts.
+//!
+//! A hybrid step is the soft-sphere leapfrog (half kick, drift, forces, half kick) whose drift is
+//! event-driven: every pair (or particle and wall) whose normal approach speed u exceeds the
+//! pair's threshold u_h when it touches, or while it already overlaps, takes the hard-sphere
+//! eps_n / eps_t impulse at that instant instead of entering (or staying in) a spring contact.
+//! Slower approaches are soft-sphere contacts. So the dense, slow part of a scene is integrated
+//! exactly as by `integrator = "soft"` (bit for bit while nothing is fast), and fast impacts never
+//! compress a spring beyond the threshold overlap, whatever their speed.
+//!
+//! The threshold is the speed at which an undamped soft contact between the two would overlap by
+//! `overlap` (default [`DEFAULT_OVERLAP`]) of the smaller radius, so it follows from the materials
+//! and sizes alone:
+//! - Hooke: mu u^2 / 2 = k_N x^2 / 2, so u_h = x sqrt(k_N / mu);
+//! - Hertz: mu u^2 / 2 = (2/5) k sqrt(R*) x^(5/2) with k = 4/3 E*, so u_h^2 = 4/5 k sqrt(R*) x^(5/2) / mu;
+//!
+//! with x = overlap x min(r_i, r_j), mu the reduced mass (the particle's mass against a wall or a
+//! particle stuck to one). Soft contacts then never see an approach faster than u_h, so the
+//! automatic dt of a Hertz scene is set at u_h, not at the fastest impact.
+
+use crate::material::{NormalLaw, PairParams, PairTable};
+use crate::state::Particles;
+
+/// The default threshold overlap, as a fraction of the smaller radius: 2% (the automatic dt
+/// keeps soft contacts near 1% at the scene's reference speed).
+pub const DEFAULT_OVERLAP: f64 = 0.02;
+
+/// The hybrid rule of a scene.
+#[derive(Clone, Copy, Debug)]
+pub struct Hybrid {
+    /// The scene's normal law.
+    pub law: NormalLaw,
+    /// Threshold overlap, as a fraction of the smaller radius.
+    pub overlap: f64,
+    /// A lower bound of every pair's and wall's threshold speed, m/s: a particle slower than this
+    /// less the fastest speed of the step can have no impact, so its predictions are skipped.
+    pub floor: f64,
+}
+
+impl Hybrid {
+    /// The rule for a scene, its floor from the smallest radius, the largest mass and the softest
+    /// pair or wall (each threshold grows with the radius and the stiffness, and falls with the
+    /// reduced mass, which is at most the largest mass).
+    pub fn new(law: NormalLaw, overlap: f64, table: &PairTable, p: &Particles) -> Self {
+        let r_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let m_max = p.mass.iter().cloned().fold(0.0, f64::max);
+        let k_min = table.all().map(|pp| pp.k_n).fold(f64::INFINITY, f64::min);
+        let mut h = Hybrid { law, overlap, floor: 0.0 };
+        if r_min.is_finite() && m_max > 0.0 && k_min.is_finite() {
+            let pp = PairParams { k_n: k_min, ..Default::default() };
+            h.floor = h.threshold2(&pp, m_max, 0.5 * r_min, r_min).sqrt();
+        }
+        h
+    }
+
+    /// The squared threshold speed u_h^2 of a pair, m^2/s^2: `mu` reduced mass, `r_star` effective
+    /// radius, `r_min` the smaller radius.
+    #[inline]
+    pub fn threshold2(&self, pp: &PairParams, mu: f64, r_star: f64, r_min: f64) -> f64 {
+        let x = self.overlap * r_min;
+        match self.law {
+            NormalLaw::Hooke => x * x * pp.k_n / mu,
+            NormalLaw::Hertz => 0.8 * pp.k_n * r_star.sqrt() * x * x * x.sqrt() / mu,
+        }
+    }
+}

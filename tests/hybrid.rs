@@ -1,0 +1,171 @@
+//! The hybrid integrator (`integrator = "hybrid"`, `dem_core::hard::hybrid`).
+//!
+//! - Consistency: a head-on impact gives the requested restitution whether it is slow (a soft
+//!   contact) or fast (a hard-sphere impulse): within 1% of eps_n and of each other (the issue's
+//!   bound), for Hooke and Hertz, pair and wall.
+//! - Fast impacts never compress a spring past the threshold: a 100 m/s impact that the soft
+//!   integrator stops as unstable at the same dt is one impulse, no overlap.
+//! - Dense limit: a settling bed in which nothing is fast runs bit for bit as under
+//!   `integrator = "soft"`.
+//! - The automatic dt of a Hertz scene is set at the threshold speed, not the fastest impact.
+
+use dem_core::{Scene, Simulation, V3};
+use dem_suite::{material, scene, sim, v};
+
+const R: f64 = 1.0e-3;
+
+fn hooke(e: f64) -> String {
+    material("m", &format!("normal = \"hooke\"\nstiffness = 1.0e4\nrestitution = {e}"))
+}
+fn hertz(e: f64) -> String {
+    material("m", &format!("normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = {e}"))
+}
+
+/// A head-on impact at relative speed `speed` (two equal spheres, or one on a plane) under the
+/// integrator `integ`; returns (restitution, hard-sphere impacts, largest overlap / R).
+fn impact(integ: &str, mat: &str, wall: bool, speed: f64, extra: &str) -> (f64, u64, f64) {
+    let gap = 0.05 * R;
+    let body = if wall {
+        format!(
+            "[[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\n\n[[wall]]\ntype = \"plane\"\norient = [0.0, 0.0, 1.0]\n",
+            v(V3::new(0.0, 0.0, R + gap)),
+            v(V3::new(0.0, 0.0, -speed))
+        )
+    } else {
+        format!(
+            "[[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}, {}]\nvelocities = [{}, {}]\n",
+            v(V3::new(-R - gap / 2.0, 0.0, 0.0)),
+            v(V3::new(R + gap / 2.0, 0.0, 0.0)),
+            v(V3::new(speed / 2.0, 0.0, 0.0)),
+            v(V3::new(-speed / 2.0, 0.0, 0.0))
+        )
+    };
+    let text = format!("[simulation]\nintegrator = \"{integ}\"\ndt = \"auto\"\nduration = 1.0\n{extra}\n{mat}\n{body}");
+    let mut s = sim(&text);
+    let rel = |s: &Simulation| if wall { -s.particles.vel[0][2] } else { s.particles.vel[0][0] - s.particles.vel[1][0] };
+    let overlap = |s: &Simulation| if wall { R - s.particles.pos[0][2] } else { 2.0 * R - (s.particles.pos[1] - s.particles.pos[0]).norm() };
+    let u0 = rel(&s);
+    let mut worst = 0.0f64;
+    // until the pair separates (relative velocity reversed and no overlap), with a step budget
+    for _ in 0..200_000 {
+        s.step().expect("step");
+        worst = worst.max(overlap(&s));
+        if rel(&s) < 0.0 && overlap(&s) < 0.0 {
+            break;
+        }
+    }
+    assert!(rel(&s) < 0.0 && overlap(&s) < 0.0, "no rebound within the step budget");
+    let hs = s.hard_counts().map_or(0, |h| h.pair + h.wall);
+    (-rel(&s) / u0, hs, worst / R)
+}
+
+/// The threshold speed of two equal spheres of this scene (Hooke: 0.02 R sqrt(k / mu)).
+fn hooke_threshold(pair: bool) -> f64 {
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let mu = if pair { m / 2.0 } else { m };
+    0.02 * R * (1.0e4 / mu).sqrt()
+}
+
+#[test]
+fn restitution_does_not_depend_on_which_method_resolved_the_impact() {
+    for wall in [false, true] {
+        let u_h = hooke_threshold(!wall);
+        for e in [0.3, 0.6, 0.9] {
+            for (mat, law) in [(hooke(e), "hooke"), (hertz(e), "hertz")] {
+                // Hertz soft contacts realise eps_n through the damping fit: within 1% of it
+                let tol = 0.01;
+                let (e_soft, n_soft, _) = impact("hybrid", &mat, wall, 0.1 * u_h, "");
+                let (e_hard, n_hard, x_hard) = impact("hybrid", &mat, wall, 30.0 * u_h, "");
+                assert_eq!(n_soft, 0, "{law} wall={wall}: a slow impact must be a soft contact");
+                assert_eq!(n_hard, 1, "{law} wall={wall}: a fast impact must be one hard-sphere impulse");
+                assert!(x_hard <= 0.0, "{law}: a hard-sphere impact must not overlap ({x_hard:e} R)");
+                for (name, got) in [("soft", e_soft), ("hard", e_hard)] {
+                    assert!((got / e - 1.0).abs() < tol, "{law} wall={wall} e={e}: {name} restitution {got:.5}");
+                }
+                assert!((e_soft / e_hard - 1.0).abs() < tol, "{law} wall={wall} e={e}: soft {e_soft:.5} vs hard {e_hard:.5}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_fast_impact_is_an_impulse_where_the_soft_integrator_fails() {
+    // 100 m/s against k = 1e4 N/m, R = 1 mm: a soft contact would overlap by v sqrt(mu/k) = 2.3 R
+    let speed = 100.0;
+    let r = std::panic::catch_unwind(|| impact("soft", &hooke(0.5), false, speed, ""));
+    assert!(r.is_err(), "the soft integrator should stop this impact as unstable");
+    let (e, n, x) = impact("hybrid", &hooke(0.5), false, speed, "");
+    assert_eq!(n, 1);
+    assert!((e - 0.5).abs() < 1e-12, "restitution {e}");
+    assert!(x <= 0.0, "overlap {x:e} R");
+}
+
+/// A settling bed of 512 spheres dropped from rest: every approach is slower than its threshold
+/// (the top layer's fall of 1 cm gives at most 0.44 m/s against pair thresholds of 0.58 m/s and
+/// more; the bottom layer meets the floor at 0.1 m/s against 0.41 m/s).
+fn bed(integ: &str) -> String {
+    format!(
+        r#"[simulation]
+integrator = "{integ}"
+dt = "auto"
+duration = 0.1
+gravity = [0.0, 0.0, -9.81]
+seed = 3
+
+[[material]]
+name = "glass"
+density = 2500.0
+stiffness = 2.0e3
+restitution = 0.5
+friction = 0.5
+rolling-friction = 0.05
+
+[[particles]]
+material = "glass"
+radius = {{ min = 0.45e-3, max = 0.5e-3 }}
+lattice = {{ min = [0.0005, 0.0005, 0.0005], max = [0.0095, 0.0095, 0.0095], spacing = 1.25e-3 }}
+
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+
+[[wall]]
+type = "cylinder-infinite"
+origin = [0.005, 0.005, 0.0]
+orient = [0.0, 0.0, 1.0]
+radius = 0.008
+"#
+    )
+}
+
+#[test]
+fn a_slow_dense_bed_runs_exactly_as_under_soft_spheres() {
+    let mut soft = sim(&bed("soft"));
+    let mut hyb = sim(&bed("hybrid"));
+    assert_eq!(soft.dt, hyb.dt);
+    let steps = (0.1 / soft.dt) as u64;
+    soft.steps(steps).unwrap();
+    for _ in 0..steps {
+        hyb.step().unwrap(); // cut into single steps: the hybrid has no fused passes
+    }
+    assert_eq!(hyb.hard_counts().unwrap().pair + hyb.hard_counts().unwrap().wall, 0, "nothing here is fast");
+    assert!(soft.observe().contacts > 100, "the bed must have settled into contacts");
+    for i in 0..soft.particles.len() {
+        assert_eq!(soft.particles.pos[i], hyb.particles.pos[i], "particle {i}");
+        assert_eq!(soft.particles.omega[i], hyb.particles.omega[i], "particle {i}");
+    }
+}
+
+#[test]
+fn hertz_dt_is_set_at_the_threshold_not_the_fastest_impact() {
+    let text = |integ: &str| {
+        format!(
+            "[simulation]\nintegrator = \"{integ}\"\nduration = 1.0\nimpact-speed = 1000.0\n{}\n[[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [[0.0, 0.0, 0.0]]\n",
+            hertz(0.5)
+        )
+    };
+    let (soft, hyb): (Scene, Scene) = (scene(&text("soft")), scene(&text("hybrid")));
+    // Hertz t_c ~ v^(-1/5): 1000 m/s against a threshold near 0.5 m/s gives (2000)^(1/5) ~ 4.6
+    let ratio = hyb.dt / soft.dt;
+    assert!(ratio > 3.0, "hybrid dt {:.3e} vs soft {:.3e}", hyb.dt, soft.dt);
+}
