@@ -4,8 +4,17 @@ Runs `scenes/model-atmosphere.toml` (999 elastic smooth spheres of masses 1, 3 a
 under gravity) for 25 simulated seconds through the CLI, then `scripts/model_atmosphere.py`:
 each species' scale height must be within 5% of h_m = (2/5)<E>/(m g) after 5 s of equilibration,
 and the total energy, with no dissipation anywhere, must be conserved to 1e-10.
+
+The same scene under `integrator = "hybrid"` (the dilute limit of issue 9), with a soft spring of
+k_N = 25 N/m for the rare slow contacts: its scale heights must match the hard-sphere run's within
+5% (the issue's bound) and theory within 5%. Its energy (leapfrog kicks around the event-driven
+drift, soft contacts for approaches slower than about 0.03 m/s) is conserved to 1e-3, a bound set
+after a first measurement of 6.2e-4.
 """
 import subprocess
+
+import h5py
+import pytest
 import sys
 from pathlib import Path
 
@@ -15,13 +24,18 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import model_atmosphere  # noqa: E402
 
 
-def test_scale_heights_match_the_isothermal_atmosphere(tmp_path):
-    out = tmp_path / "atm"
-    subprocess.run(
-        [str(CLI), "run", str(ROOT / "scenes" / "model-atmosphere.toml"), "--out", str(out), "--quiet", "--set", "simulation.duration=25"],
-        check=True,
-    )
-    h5 = out / "model-atmosphere.h5"
+def run(scene, out):
+    subprocess.run([str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--set", "simulation.duration=25"], check=True)
+    return out / (Path(scene).stem + ".h5")
+
+
+@pytest.fixture(scope="module")
+def hard_run(tmp_path_factory):
+    return run(ROOT / "scenes" / "model-atmosphere.toml", tmp_path_factory.mktemp("atm"))
+
+
+def test_scale_heights_match_the_isothermal_atmosphere(hard_run, tmp_path):
+    h5 = hard_run
     rows, kT, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
     assert frames >= 400
     assert drift < 1e-10, f"total energy drift {drift:.2e}"
@@ -36,3 +50,27 @@ def test_scale_heights_match_the_isothermal_atmosphere(tmp_path):
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "model_atmosphere.py"), str(h5), "--equilibrate", "5", "--plot", str(plot)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
     assert plot.stat().st_size > 10_000
+
+
+def test_hybrid_matches_the_hard_sphere_atmosphere(hard_run, tmp_path):
+    text = (ROOT / "scenes" / "model-atmosphere.toml").read_text()
+    text = text.replace('integrator = "hard"', 'integrator = "hybrid"\ndt-fraction = 0.05')
+    text = "\n".join('dt = "auto"' if line.startswith("dt = ") else line for line in text.splitlines()) + "\n"
+    text = text.replace("restitution = 1.0", "restitution = 1.0\nstiffness = 25.0")
+    assert text.count("stiffness = 25.0") == 3 and 'dt = "auto"' in text
+    scene = tmp_path / "atm-hybrid.toml"
+    scene.write_text(text)
+    h5 = run(scene, tmp_path / "out")
+    hard, _, _, _ = model_atmosphere.analyse(str(hard_run), t_eq=5.0)
+    hyb, _, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
+    assert frames >= 400
+    assert drift < 1e-3, f"hybrid energy drift {drift:.2e}"
+    for a, b in zip(sorted(hard, key=lambda r: r["mass"]), sorted(hyb, key=lambda r: r["mass"])):
+        assert abs(a["mass"] / b["mass"] - 1) < 1e-12
+        vs_hard = b["h_fit"] / a["h_fit"] - 1.0
+        vs_theory = b["h_fit"] / b["h_theory"] - 1.0
+        assert abs(vs_hard) < 0.05, f"mass {b['mass']:.3e}: hybrid {b['h_fit']:.4f} vs hard {a['h_fit']:.4f} ({100 * vs_hard:+.2f}%)"
+        assert abs(vs_theory) < 0.05, f"mass {b['mass']:.3e}: hybrid {b['h_fit']:.4f} vs theory {b['h_theory']:.4f} ({100 * vs_theory:+.2f}%)"
+    # the run really was a hybrid one
+    with h5py.File(h5, "r") as f:
+        assert f["parameters"].attrs["integrator"] == "hybrid"

@@ -366,13 +366,13 @@ impl HardState {
         1.25 * v_max + w.gravity.norm() * dt + 2.0 * v_wall
     }
 
-    /// Widens the skin if a fresh list could not cover `reach` (a build must leave every particle
-    /// reach < skin / 2 from missing a partner); returns true if it did.
+    /// Widens the skin if a fresh list could not cover `reach` for long (a build must leave every
+    /// particle reach < skin / 2 from missing a partner); returns true if it did.
     fn fit_skin(&mut self, reach: f64) -> bool {
         if 2.0 * reach < 0.8 * self.nl.skin {
             return false;
         }
-        self.nl.skin = 4.0 * reach;
+        self.nl.skin = 10.0 * reach; // a list then lasts about four steps
         true
     }
 

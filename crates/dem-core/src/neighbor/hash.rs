@@ -11,7 +11,8 @@ const CHUNK: usize = 2048;
 ///
 /// Cells are at least 2 s_max + skin wide, so every such pair lies in the same or adjacent cells;
 /// this holds for any radius mix. Cost is O(N) for bounded density. Open axes use the particles'
-/// bounding box; a cell cap (8 N) keeps memory bounded when particles fly far apart.
+/// bounding box; past 8 N cells (particles spread far apart) the cells are hashed into 2 N
+/// buckets, so memory stays O(N) and the cells stay small.
 /// Particles flagged in `skip` (removed ones) take part in no pair.
 pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, skip: Option<&[bool]>) -> (Vec<u32>, Vec<u32>) {
     let skipped = |i: usize| skip.is_some_and(|s| s[i]);
@@ -20,7 +21,7 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
         return (vec![0], vec![]);
     }
     let r_max = radius.iter().cloned().fold(0.0, f64::max);
-    let mut h = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
+    let h = (2.0 * r_max + skin).max(f64::MIN_POSITIVE);
     let mut lo = V3::repeat(f64::INFINITY);
     let mut hi = V3::repeat(f64::NEG_INFINITY);
     for x in pos {
@@ -34,41 +35,43 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
         }
     }
     let ext = hi - lo;
-    let cap = (8 * n).max(64) as f64;
-    loop {
-        let cells: f64 = (0..3).map(|k| (ext[k] / h).floor().max(1.0)).product();
-        if cells <= cap {
-            break;
-        }
-        h *= (cells / cap).cbrt() * 1.01;
-    }
-    let mut dims = [1usize; 3];
+    // cells of side h >= 2 s_max + skin; a dense grid while it has at most 8 N cells, else the
+    // cells are hashed into 2 N buckets (a tall, dilute gas keeps small cells)
+    let mut dims = [1u64; 3];
     let mut size = [1.0f64; 3];
     for k in 0..3 {
-        let mut d = (ext[k] / h).floor().max(1.0) as usize;
+        let mut d = (ext[k] / h).floor().clamp(1.0, 1e15) as u64;
         if domain.periodic[k] && d < 3 {
             d = 1; // fewer than three cells: one cell, so no pair is found twice
         }
         dims[k] = d;
         size[k] = if ext[k] > 0.0 { ext[k] / d as f64 } else { 1.0 };
     }
-    let cell_of = |x: &V3| -> [usize; 3] {
-        let mut c = [0usize; 3];
+    let dense = (dims[0] as f64) * (dims[1] as f64) * (dims[2] as f64) <= (8 * n).max(64) as f64;
+    let nbucket = if dense { (dims[0] * dims[1] * dims[2]) as usize } else { (2 * n).next_power_of_two() };
+    let cell_of = |x: &V3| -> [u64; 3] {
+        let mut c = [0u64; 3];
         for k in 0..3 {
             let f = ((x[k] - lo[k]) / size[k]).floor();
-            c[k] = if f <= 0.0 { 0 } else { (f as usize).min(dims[k] - 1) };
+            c[k] = if f <= 0.0 { 0 } else { (f as u64).min(dims[k] - 1) };
         }
         c
     };
-    let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-    let ncell = dims[0] * dims[1] * dims[2];
-    let cell: Vec<u32> = pos.par_iter().with_min_len(4096).map(|x| flat(cell_of(x)) as u32).collect();
-    // counting sort: particles of each cell in increasing index order
-    let mut cstart = vec![0u32; ncell + 1];
+    let bucket = |c: [u64; 3]| -> usize {
+        if dense {
+            ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize
+        } else {
+            let h = c[0].wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ c[1].wrapping_mul(0xC2B2_AE3D_27D4_EB4F) ^ c[2].wrapping_mul(0x1656_67B1_9E37_79F9);
+            ((h ^ (h >> 29)) as usize) & (nbucket - 1)
+        }
+    };
+    let cell: Vec<u32> = pos.par_iter().with_min_len(4096).map(|x| bucket(cell_of(x)) as u32).collect();
+    // counting sort: particles of each bucket in increasing index order
+    let mut cstart = vec![0u32; nbucket + 1];
     for &c in &cell {
         cstart[c as usize + 1] += 1;
     }
-    for c in 0..ncell {
+    for c in 0..nbucket {
         cstart[c + 1] += cstart[c];
     }
     let mut fill = cstart.clone();
@@ -97,6 +100,9 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                     continue;
                 }
                 let c = cell_of(&pos[i]);
+                // hashed cells: two neighbouring cells may share a bucket; scan each bucket once
+                let mut seen = [usize::MAX; 27];
+                let mut nseen = 0;
                 for &dz in offsets(2) {
                     let Some(z) = shift(c[2], dz, dims[2], domain.periodic[2]) else {
                         continue;
@@ -109,7 +115,14 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                             let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else {
                                 continue;
                             };
-                            let f = flat([x, y, z]);
+                            let f = bucket([x, y, z]);
+                            if !dense {
+                                if seen[..nseen].contains(&f) {
+                                    continue;
+                                }
+                                seen[nseen] = f;
+                                nseen += 1;
+                            }
                             for &j in &sorted[cstart[f] as usize..cstart[f + 1] as usize] {
                                 if j as usize <= i || skipped(j as usize) {
                                     continue;
@@ -143,12 +156,12 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
 
 /// Neighbouring cell index along one axis, wrapped on periodic axes, `None` past an open edge.
 #[inline]
-fn shift(c: usize, d: i64, dim: usize, periodic: bool) -> Option<usize> {
+fn shift(c: u64, d: i64, dim: u64, periodic: bool) -> Option<u64> {
     let v = c as i64 + d;
-    if v >= 0 && (v as usize) < dim {
-        Some(v as usize)
+    if v >= 0 && (v as u64) < dim {
+        Some(v as u64)
     } else if periodic {
-        Some(v.rem_euclid(dim as i64) as usize)
+        Some(v.rem_euclid(dim as i64) as u64)
     } else {
         None
     }
@@ -191,6 +204,27 @@ mod tests {
         let open = Domain::open();
         let (s, nb) = build_half_list(&pos, &radius, &open, 0.001, None);
         assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &open, 0.001));
+    }
+
+    #[test]
+    fn matches_brute_force_when_cells_are_hashed() {
+        // a tall, dilute column with a dense floor layer: far more cells than 8 N, so hashed
+        let mut rng = Rng::new(9);
+        let n = 2000;
+        let pos: Vec<V3> = (0..n)
+            .map(|i| {
+                let z = if i % 2 == 0 { rng.range(0.0, 0.02) } else { rng.range(0.0, 50.0) };
+                V3::new(rng.range(0.0, 0.3), rng.range(0.0, 0.3), z)
+            })
+            .collect();
+        let radius: Vec<f64> = (0..n).map(|_| rng.range(0.002, 0.004)).collect();
+        let open = Domain::open();
+        let (s, nb) = build_half_list(&pos, &radius, &open, 0.001, None);
+        assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &open, 0.001));
+        // and periodic in x, y
+        let d = Domain::new(V3::zeros(), V3::new(0.3, 0.3, 50.0), [true, true, false]);
+        let (s, nb) = build_half_list(&pos, &radius, &d, 0.001, None);
+        assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &d, 0.001));
     }
 
     #[test]
