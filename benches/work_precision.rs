@@ -11,7 +11,9 @@
 //!   its speed; error |<v_f> / v0 - 5/7| / (5/7), <v_f> averaged over 20 periods of the stuck
 //!   contact's tangential oscillation (a one-instant value samples its phase);
 //! - `gas-energy`: 1000 elastic frictionless spheres in a periodic box for 5 ms; error max |dE| / E,
-//!   stiff soft spheres (Hooke, e = 1) against hard spheres.
+//!   stiff soft spheres (Hooke, e = 1) against hard spheres;
+//! - `impact-bed`: a projectile into a bed of touching spheres (the hybrid issue's mixed scene),
+//!   soft against hybrid ([`impact_bed`]).
 //!
 //! Wall time is the stepping only, the fastest of three runs (the machine is shared).
 
@@ -195,6 +197,72 @@ fn gas_energy() -> Vec<Row> {
     rows
 }
 
+/// A projectile into a bed (the mixed scene of the hybrid issue): 400 Hertz spheres (R = 1 mm,
+/// E = 1e8 Pa, e = 0.5, mu = 0.3) poured at random into a 12 x 12 mm box and settled for 100 ms by
+/// soft spheres, then hit from above at the centre by one more sphere at 10 m/s; error
+/// |E_k(T) / E_k,ref(T) - 1|, the kinetic energy 1 ms after the first touch, against soft
+/// spheres at t_c / 800 (t_c at the projectile's speed). Soft spheres take dt from the
+/// projectile's speed; the hybrid from its threshold speed (faster impacts from outside a lasting
+/// contact are impulses).
+fn impact_bed() -> Vec<Row> {
+    let side = 12.0 * R;
+    let walls = format!(
+        "[[wall]]\ntype = \"plane\"\n\n[[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\n\
+         [[wall]]\ntype = \"plane\"\norigin = [{side}, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.0, {side}, 0.0]\norient = [0.0, -1.0, 0.0]\n"
+    );
+    let mat = "[[material]]\nname = \"m\"\ndensity = 2500.0\nnormal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = 0.5\nfriction = 0.3\n";
+    let settle = format!(
+        "[simulation]\nduration = 0.1\ngravity = [0.0, 0.0, -9.81]\nseed = 5\n\n{mat}\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\nrandom = {{ region = {{ box = {{ min = [{R}, {R}, {R}], max = [{m}, {m}, 0.07] }} }}, count = 400 }}\n\n{walls}",
+        m = side - R
+    );
+    let mut bed = sim(&settle);
+    bed.steps((0.1 / bed.dt).round() as u64).expect("settle the bed");
+    let top = bed.particles.pos.iter().map(|x| x[2]).fold(0.0, f64::max);
+    let pos: Vec<String> = bed.particles.pos.iter().map(|x| v(*x)).collect();
+    // the projectile meets the bed after 0.1 ms
+    let (t_hit, duration) = (1e-4, 1e-3);
+    let start = V3::new(0.5 * side, 0.5 * side, top + 2.0 * R + 10.0 * t_hit);
+    let body = format!(
+        "[[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\n\n[[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [[0.0, 0.0, -10.0]]\n\n{walls}",
+        pos.join(", "),
+        v(start)
+    );
+    let run = |integrator: &str, f: f64| {
+        best(|| {
+            let text = format!(
+                "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\ndt-fraction = {f}\nduration = {}\ngravity = [0.0, 0.0, -9.81]\n\n{mat}\n{body}",
+                t_hit + duration
+            );
+            if let Ok(d) = std::env::var("DUMP_SCENE") {
+                let _ = std::fs::write(format!("{d}/impact-bed-{integrator}.toml"), &text);
+            }
+            let mut s = sim(&text);
+            let steps = ((t_hit + duration) / s.dt).round() as u64;
+            let t0 = Instant::now();
+            s.steps(steps).expect("steps");
+            let t = t0.elapsed().as_secs_f64();
+            (t, s.observe().kinetic, s.dt)
+        })
+    };
+    let (_, reference, _) = run("soft", 0.00125);
+    let mut rows = vec![];
+    for integrator in ["soft", "hybrid"] {
+        for f in [0.1, 0.05, 0.02, 0.01, 0.005, 0.0025] {
+            let (wall_s, ke, dt) = run(integrator, f);
+            let error = (ke / reference - 1.0).abs();
+            rows.push(Row {
+                integrator: if integrator == "soft" { "soft" } else { "hybrid" },
+                knob: format!("t_c/{:.0}", 1.0 / f),
+                dt,
+                wall_s,
+                error,
+            });
+        }
+    }
+    rows
+}
+
 fn main() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
@@ -217,6 +285,7 @@ fn main() {
         ("contact-duration-hooke", "|t_c/(pi sqrt(m/k)) - 1|, elastic sphere on plane", contact_duration),
         ("sliding-rolling", "|<v_f>/v0 / (5/7) - 1|, sliding sphere, mu = 0.3, <v_f> over 20 periods", sliding_rolling),
         ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy),
+        ("impact-bed", "|E_k/E_k,ref - 1| 1 ms after a 10 m/s projectile hits a settled 400-sphere Hertz bed", impact_bed),
     ];
     for (name, what, run) in problems {
         if !wanted(name) {

@@ -169,3 +169,60 @@ fn hertz_dt_is_set_at_the_threshold_not_the_fastest_impact() {
     let ratio = hyb.dt / soft.dt;
     assert!(ratio > 3.0, "hybrid dt {:.3e} vs soft {:.3e}", hyb.dt, soft.dt);
 }
+
+/// An oblique impact on a plane at 60 degrees from the normal, mu_s = 0.1, e = 0.5: the contact
+/// slides throughout (the sticking limit needs 7/2 mu (1 + e) u_n > u_t), so the rebound spin is
+/// omega r = 5/2 mu (1 + e) u_n whichever method resolves it. Returns omega r / u_n and the
+/// hard-sphere impact count.
+fn oblique(speed: f64, fraction: f64) -> (f64, u64) {
+    let (un, ut) = (speed * 0.5, speed * 3f64.sqrt() / 2.0);
+    let text = format!(
+        "[simulation]\nintegrator = \"hybrid\"\ndt = \"auto\"\ndt-fraction = {fraction}\nduration = 1.0\n\n{}\nfriction = 0.1\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\n\n[[wall]]\ntype = \"plane\"\n",
+        hooke(0.5),
+        v(V3::new(0.0, 0.0, R * 1.05)),
+        v(V3::new(ut, 0.0, -un))
+    );
+    let mut s = sim(&text);
+    for _ in 0..200_000 {
+        s.step().unwrap();
+        if s.particles.vel[0][2] > 0.0 && s.particles.pos[0][2] > R && s.observe().contacts == 0 {
+            break;
+        }
+    }
+    (s.particles.omega[0][1] * R / un, s.hard_counts().map_or(0, |h| h.wall))
+}
+
+/// An upper bound of the soft contact's sliding friction impulse over m u_n: mu times the integral
+/// of max(F_N, 0), F_N = k x + c x', over the damped half oscillation (units omega_0 = u_n = 1; the
+/// Coulomb limit of the tangential spring). Near the end the dashpot pulls (F_N < 0) and carries
+/// no friction, while the hard-sphere (1 + e) nets that pull out: this exceeds mu (1 + e) by 3.4%
+/// at e = 0.5.
+fn soft_sliding_impulse(e: f64, mu: f64) -> f64 {
+    let zeta = -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt();
+    let wd = (1.0 - zeta * zeta).sqrt();
+    let n = 200_000;
+    let t_c = std::f64::consts::PI / wd;
+    let h = t_c / n as f64;
+    let f = |t: f64| {
+        let a = (-zeta * t).exp();
+        let x = a * (wd * t).sin() / wd;
+        let xd = a * ((wd * t).cos() - zeta / wd * (wd * t).sin());
+        (x + 2.0 * zeta * xd).max(0.0)
+    };
+    mu * (0..n).map(|k| f((k as f64 + 0.5) * h)).sum::<f64>() * h
+}
+
+#[test]
+fn a_sliding_oblique_impact_spins_as_each_method_predicts() {
+    let u_h = hooke_threshold(false);
+    let coulomb = 2.5 * 0.1 * 1.5; // omega r / u_n = 5/2 mu (1 + e)
+    let soft_model = 2.5 * soft_sliding_impulse(0.5, 0.1);
+    let (soft, n_soft) = oblique(0.1 * u_h / 0.5, 0.01);
+    let (hard, n_hard) = oblique(30.0 * u_h / 0.5, 0.01);
+    assert_eq!((n_soft, n_hard), (0, 1));
+    assert!((hard / coulomb - 1.0).abs() < 1e-12, "hard-sphere spin {hard} vs {coulomb}");
+    // soft spheres: friction mu F_N while F_N > 0, so at least the hard-sphere mu (1 + e) and at
+    // most mu times the positive part of the undamped-end F_N (measured: 2.4% above Coulomb)
+    assert!(soft > coulomb && soft < soft_model, "soft-sphere spin {soft}: outside ({coulomb}, {soft_model})");
+}

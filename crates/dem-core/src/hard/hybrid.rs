@@ -1,11 +1,13 @@
 //! The hybrid rule (`integrator = "hybrid"`): which approaches are hard-sphere impacts.
 //!
 //! A hybrid step is the soft-sphere leapfrog (half kick, drift, forces, half kick) whose drift is
-//! event-driven: every pair (or particle and wall) whose normal approach speed u exceeds the
-//! pair's threshold u_h when it touches, or while it already overlaps, takes the hard-sphere
-//! eps_n / eps_t impulse at that instant instead of entering (or staying in) a spring contact.
-//! Slower approaches are soft-sphere contacts. So the dense, slow part of a scene is integrated
-//! exactly as by `integrator = "soft"` (bit for bit while nothing is fast), and fast impacts never
+//! event-driven: every pair (or particle and wall) apart at the start of its prediction whose
+//! normal approach speed u exceeds the pair's threshold u_h when it touches takes the hard-sphere
+//! eps_n / eps_t impulse at that instant instead of entering a spring contact. Slower approaches
+//! and lasting contacts (pairs already overlapping, however fast they move) are soft-sphere
+//! contacts: a pulse travels through a resting bed as a soft-sphere pulse, not as an instant chain
+//! of impulses. So the dense, slow part of a scene is integrated exactly as by
+//! `integrator = "soft"` (bit for bit while nothing is fast), and fast impacts from outside never
 //! compress a spring beyond the threshold overlap, whatever their speed.
 //!
 //! The threshold is the speed at which an undamped soft contact between the two would overlap by

@@ -179,8 +179,8 @@ impl View<'_> {
                 };
                 let u2 = h.threshold2(self.table.get(p.material[i], p.material[j]), mu, ri * rj / (ri + rj), ri.min(rj));
                 let bound = w.norm() + a.norm() * (t_end - t);
-                if bound * bound <= u2 {
-                    return None;
+                if bound * bound <= u2 || d.norm_squared() <= sigma * sigma {
+                    return None; // too slow, or a lasting (soft) contact
                 }
                 u2
             }
@@ -223,8 +223,8 @@ impl View<'_> {
             Some(h) => {
                 let u2 = h.threshold2(self.table.wall(w, self.p.material[i]), self.p.mass[i], s, s);
                 let bound = (v0 - m.velocity).norm() + g.norm() * window + wall.max_normal_speed();
-                if bound * bound <= u2 {
-                    return None;
+                if bound * bound <= u2 || wall.at(t).closest(&x0, s).is_some_and(|sp| sp.dist <= s) {
+                    return None; // too slow, or a lasting (soft) contact
                 }
                 u2
             }

@@ -217,7 +217,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             x
         };
         let tangential_damping = nonneg(c, m.tangential_damping, "tangential-damping");
-        let tangential_restitution = m.tangential_restitution.unwrap_or(1.0);
+        // the hybrid's impulses stand in for soft contacts: with friction, a sticking contact's
+        // tangential spring (k_T = 2/7 k_N has the normal spring's period for spheres) reverses the
+        // tangential velocity, eps_t = -1, and the impulse is capped at Coulomb sliding
+        let rough = hybrid && m.friction.is_some_and(|f| f > 0.0);
+        let tangential_restitution = m.tangential_restitution.unwrap_or(if rough { -1.0 } else { 1.0 });
         c.check(
             (-1.0..=1.0).contains(&tangential_restitution),
             key("tangential-restitution"),
