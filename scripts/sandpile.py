@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Angle of repose of a conical pile (scenes/sandpile.toml) from a run's HDF5 output.
+
+The surface height h(r) is the highest grain top (z + radius) in each 1-diameter ring about the
+pile's axis (the vertical through the grains' centroid); the angle is atan of minus the slope of
+a straight-line fit to h(r) over the rings whose height lies between 20% and 80% of the pile's
+top, i.e. the cone's flank without its rounded top and the single-layer skirt.
+
+    python3 scripts/sandpile.py RUN.h5 [--frame -1] [--plot pile.png]
+    python3 scripts/sandpile.py --sweep [--out DIR]   # angle against mu_s and mu_r (docs/validation.md)
+"""
+import argparse
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def profile(pos, radius):
+    """(ring centres, surface heights) of a pile: positions (N, 3), radii (N,)."""
+    d = 2.0 * float(np.median(radius))
+    c = pos[:, :2].mean(axis=0)
+    r = np.linalg.norm(pos[:, :2] - c, axis=1)
+    top = pos[:, 2] + radius
+    nbin = int(r.max() / d) + 1
+    rs, hs = [], []
+    for k in range(nbin):
+        sel = (r >= k * d) & (r < (k + 1) * d)
+        if sel.sum() >= 1:
+            rs.append((k + 0.5) * d)
+            hs.append(top[sel].max())
+    return np.array(rs), np.array(hs)
+
+
+def angle(pos, radius):
+    """Angle of repose in degrees, and the fit's rings (r, h) and line (slope, intercept)."""
+    rs, hs = profile(pos, radius)
+    h_top = hs[:3].max()
+    sel = (hs > 0.2 * h_top) & (hs < 0.8 * h_top)
+    if sel.sum() < 3:
+        raise SystemExit("fewer than three rings on the pile's flank: no angle (is it a pile?)")
+    slope, icpt = np.polyfit(rs[sel], hs[sel], 1)
+    return math.degrees(math.atan(-slope)), rs, hs, sel, (slope, icpt)
+
+
+def analyse(path, frame=-1):
+    with h5py.File(path, "r") as f:
+        part = f["particles/all"]
+        pos = part["position/value"][frame]
+        radius = part["radius"][:]
+        t = float(part["position/time"][frame])
+        ke = f["observables/kinetic_energy/value"][frame]
+    keep = np.isfinite(pos).all(axis=1)
+    theta, rs, hs, sel, fit = angle(pos[keep], radius[keep])
+    return dict(angle=theta, time=t, kinetic=float(ke), rings=rs, heights=hs, flank=sel, fit=fit, n=int(keep.sum()))
+
+
+def plot(res, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    rs, hs, sel = res["rings"] * 1e3, res["heights"] * 1e3, res["flank"]
+    ax.plot(rs, hs, "o", ms=3, color="0.6", label="surface (highest grain top per ring)")
+    ax.plot(rs[sel], hs[sel], "o", ms=4, color="C0", label="flank used in the fit")
+    slope, icpt = res["fit"]
+    x = np.array([rs[sel].min(), rs[sel].max()])
+    ax.plot(x, (slope * x / 1e3 + icpt) * 1e3, "-", color="C3", label=f"fit: {res['angle']:.1f} deg")
+    ax.set_xlabel("distance from the axis (mm)")
+    ax.set_ylabel("height (mm)")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("h5", nargs="?")
+    ap.add_argument("--frame", type=int, default=-1)
+    ap.add_argument("--plot")
+    ap.add_argument("--sweep", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "out" / "sandpile-sweep"))
+    a = ap.parse_args(argv)
+    if a.sweep:
+        return sweep(Path(a.out))
+    if not a.h5:
+        ap.error("give a run's .h5 file, or --sweep")
+    res = analyse(a.h5, a.frame)
+    print(f"{a.h5}: t = {res['time']:.3f} s, {res['n']} grains, kinetic energy {res['kinetic']:.3e} J, angle of repose {res['angle']:.2f} deg")
+    if a.plot:
+        plot(res, a.plot)
+        print(a.plot)
+    return 0
+
+
+def sweep(out):
+    cli = ROOT / "target" / "release" / "dem-cli"
+    rows = []
+    for mu_s in [0.1, 0.3, 0.5, 0.8]:
+        for mu_r in [0.0, 0.05, 0.1]:
+            d = out / f"mus{mu_s}-mur{mu_r}"
+            sets = ["--set", f"material[0].friction={mu_s}", "--set", f"material[0].rolling-friction={mu_r}"]
+            subprocess.run([str(cli), "run", str(ROOT / "scenes" / "sandpile.toml"), "--out", str(d), "--quiet", *sets], check=True)
+            res = analyse(str(d / "sandpile.h5"))
+            rows.append((mu_s, mu_r, res["angle"]))
+            print(f"mu_s {mu_s:4.2f}  mu_r {mu_r:4.2f}  angle {res['angle']:5.1f} deg", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
