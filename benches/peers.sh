@@ -2,7 +2,8 @@
 # Side-by-side timing of the settle scene (../shared/peers/scenes.md, N = 10^4, 60,000 steps of
 # 1 us) with LAMMPS and LIGGGHTS and this engine, in one sitting, from the same initial positions.
 # Prints us per particle-step per segment (A = steps 0-20k, B = 20k-30k, C = 30k-60k) and the
-# whole run. Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
+# whole run, then the ratio of the engine's cost to each peer's on as many ranks as threads.
+# Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -17,11 +18,13 @@ if [ ! -f "$work/settle-peers.toml" ]; then
   # frames every 10 ms so the TIMING lines give the segment boundaries
   sed -i 's/^interval = 0.06$/interval = 0.01/' "$work/settle-peers.toml"
 fi
+results="$work/results"
 if [ "$what" = all ] || [ "$what" = peers ]; then
   rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
-  (cd "$work/peers" && ./run_all.sh settle10k) | grep -E "^(RESULT|TOTAL|SANITY|WALL|WARNING)"
+  (cd "$work/peers" && ./run_all.sh settle10k) | grep -E "^(RESULT|TOTAL|SANITY|WALL|WARNING)" | tee "$work/peers.txt"
 fi
 if [ "$what" = all ] || [ "$what" = engine ]; then
+  : > "$work/engine.txt"
   for t in 1 2; do
     "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$t" --timing 2>&1 >/dev/null |
       awk -v t="$t" -v n=10000 '
@@ -30,6 +33,18 @@ if [ "$what" = all ] || [ "$what" = engine ]; then
           A = s[20000] / (n * 20000) * 1e6; B = (s[30000] - s[20000]) / (n * 10000) * 1e6
           C = (s[60000] - s[30000]) / (n * 30000) * 1e6; W = s[60000] / (n * 60000) * 1e6
           printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step\n", t, n, A, B, C, W
-        }'
+        }' | tee -a "$work/engine.txt"
   done
+fi
+# ratios of the whole-run costs, engine over each peer on as many ranks as the engine has threads
+# (from this sitting's files; a part run with `peers` or `engine` reuses the other's last figures)
+if [ -f "$work/peers.txt" ] && [ -f "$work/engine.txt" ]; then
+  tail -n 2 "$work/engine.txt" > "$results.engine"
+  awk '
+    FNR == NR { if ($1 == "RESULT") { for (k = 2; k <= NF; k++) { split($k, f, "="); v[f[1]] = f[2] }
+                eng[v["threads"]] = v["whole"] } ; next }
+    $1 == "TOTAL" { for (k = 2; k <= NF; k++) { split($k, f, "="); w[f[1]] = f[2] }
+                    if (w["ranks"] in eng) printf "RATIO dem/%s ranks=%s: %.2f (dem %.4f, %s %.4f us per particle-step; target <= 0.5)\n",
+                      w["code"], w["ranks"], eng[w["ranks"]] / w["us_per_particle_step"], eng[w["ranks"]], w["code"], w["us_per_particle_step"] }
+  ' "$results.engine" "$work/peers.txt"
 fi

@@ -1,13 +1,15 @@
 """The model atmosphere (Richardson et al. 2011, sec. 4.1), the hard-sphere method's own test.
 
 Runs `scenes/model-atmosphere.toml` (999 elastic smooth spheres of masses 1, 3 and 10 in a cylinder
-under gravity) for 25 simulated seconds through the CLI, then `scripts/model_atmosphere.py`:
+under gravity) for 50 simulated seconds through the CLI, then `scripts/model_atmosphere.py`:
 each species' scale height must be within 5% of h_m = (2/5)<E>/(m g) after 5 s of equilibration,
 and the total energy, with no dissipation anywhere, must be conserved to 1e-10.
 
 The same scene under `integrator = "hybrid"` (the dilute limit of issue 9), with a soft spring of
 k_N = 25 N/m for the rare slow contacts: its scale heights must match the hard-sphere run's within
-5% (the issue's bound) and theory within 5%. Its energy (leapfrog kicks around the event-driven
+5% (the issue's bound) and theory within 5%. Single runs scatter by about 2.5% per species around
+theory (seeds 11-13 here, either integrator, 25 s), hence 50 s: the comparison of two runs then
+has a standard error near 1.6%. Its energy (leapfrog kicks around the event-driven
 drift, soft contacts for approaches slower than about 0.03 m/s) is conserved to 1e-3, a bound set
 after a first measurement of 6.2e-4.
 """
@@ -25,7 +27,7 @@ import model_atmosphere  # noqa: E402
 
 
 def run(scene, out):
-    subprocess.run([str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--set", "simulation.duration=25"], check=True)
+    subprocess.run([str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--set", "simulation.duration=50"], check=True)
     return out / (Path(scene).stem + ".h5")
 
 
@@ -37,7 +39,7 @@ def hard_run(tmp_path_factory):
 def test_scale_heights_match_the_isothermal_atmosphere(hard_run, tmp_path):
     h5 = hard_run
     rows, kT, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
-    assert frames >= 400
+    assert frames >= 900
     assert drift < 1e-10, f"total energy drift {drift:.2e}"
     assert len(rows) == 3
     masses = sorted(r["mass"] for r in rows)
@@ -63,7 +65,7 @@ def test_hybrid_matches_the_hard_sphere_atmosphere(hard_run, tmp_path):
     h5 = run(scene, tmp_path / "out")
     hard, _, _, _ = model_atmosphere.analyse(str(hard_run), t_eq=5.0)
     hyb, _, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
-    assert frames >= 400
+    assert frames >= 900
     assert drift < 1e-3, f"hybrid energy drift {drift:.2e}"
     for a, b in zip(sorted(hard, key=lambda r: r["mass"]), sorted(hyb, key=lambda r: r["mass"])):
         assert abs(a["mass"] / b["mass"] - 1) < 1e-12
