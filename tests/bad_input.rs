@@ -266,3 +266,26 @@ fn force_module_keys_are_checked() {
     let hard_bonds = GOOD.replace("dt = \"auto\"\n", "integrator = \"hard\"\n") + "\n[bonds]\nyoung-modulus = 1e6\nmax-strain = 0.01\n";
     rejects("hard-bonds", &hard_bonds, &["bonds", "soft-sphere"]);
 }
+
+#[test]
+fn insert_keys_are_checked() {
+    let block = "\n[[insert]]\nmaterial = \"sand\"\nradius = -1.0\nregion = { box = { min = [0.0, 0.0, 0.0], max = [0.0001, 0.01, 0.01] } }\nrate = 0.0\ncount = 0\nevery = -1.0\n";
+    let text = format!("{GOOD}{block}");
+    rejects(
+        "insert",
+        &text,
+        &["insert[0].material", "no material named \"sand\"", "insert[0].rate", "particles per second", "insert[0].count", "insert[0].every"],
+    );
+    let mat = GOOD.lines().find_map(|l| l.strip_prefix("name = \"").and_then(|r| r.strip_suffix('"'))).expect("GOOD names a material");
+    let text = format!(
+        "{GOOD}{}",
+        block
+            .replace("\"sand\"", &format!("\"{mat}\""))
+            .replace("rate = 0.0", "rate = 10.0")
+            .replace("count = 0", "count = 5")
+            .replace("every = -1.0", "every = 0.01")
+    );
+    rejects("insert-radius", &text, &["insert[0].radius"]);
+    let text = text.replace("radius = -1.0", "radius = 1.0e-3");
+    rejects("insert-region", &text, &["insert[0].region.box.max", "wider than the largest diameter"]);
+}

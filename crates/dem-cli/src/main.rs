@@ -133,7 +133,15 @@ fn print_check(s: &Scene) {
     let sim = Simulation::new(s);
     let steps = (s.duration / s.dt).round() as u64;
     out!("scene            {}", s.file);
-    out!("particles        {}", s.particles.len());
+    if s.inserts.is_empty() {
+        out!("particles        {}", s.particles.len());
+    } else {
+        let later: usize = s.inserts.iter().map(|p| p.count).sum();
+        out!("particles        {} at the start, {later} more inserted by {} [[insert]] block(s)", s.particles.len() - later, s.inserts.len());
+        for (k, p) in s.inserts.iter().enumerate() {
+            out!("  insert[{k}]      {} particles at {} per s in batches every {} s from t = {} s", p.count, p.rate, p.every, p.start);
+        }
+    }
     out!("materials        {}", s.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "));
     out!("walls            {}", s.walls.len());
     for w in &s.walls {
@@ -473,6 +481,9 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
                 us(t.pairs),
                 us(t.particles)
             );
+        }
+        if let Some(ins) = &sim.inserter {
+            out!("  inserted {} particles, {} slots given up (no free place in 100 tries)", ins.inserted, ins.failed);
         }
         if let Some(x) = &sim.extra {
             let (intact, broken) = x.bond_counts();

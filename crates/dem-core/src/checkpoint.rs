@@ -217,6 +217,9 @@ impl Simulation {
         }
         self.step_count = step;
         self.time = time;
+        if let Some(ins) = self.inserter.as_mut() {
+            ins.resume_at((step as f64 - 0.5) * dt); // the batches before the resumed step's boundary have run
+        }
         self.set_hard_counts(counts);
         self.resume_with_history(&hist);
         Ok(())

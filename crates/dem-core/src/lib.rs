@@ -16,6 +16,7 @@ pub mod diag;
 pub mod domain;
 pub mod forces;
 pub mod hard;
+pub mod insert;
 pub mod integrate;
 pub mod material;
 pub mod neighbor;

@@ -6,6 +6,7 @@ use crate::domain::Domain;
 use crate::forces::{Extra, ExtraCtx};
 use crate::hard::hybrid::Hybrid;
 use crate::hard::{HardCounts, HardState, World};
+use crate::insert::Inserter;
 use crate::integrate::ss;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
@@ -145,6 +146,8 @@ pub struct Simulation {
     hybrid: Option<Box<HardState>>,
     /// Self-gravity, bonds and cohesion (`None` when the scene uses none of them).
     pub extra: Option<Box<Extra>>,
+    /// Particle insertion (`None` without `[[insert]]` blocks).
+    pub inserter: Option<Inserter>,
 }
 
 impl Simulation {
@@ -188,6 +191,7 @@ impl Simulation {
                 Box::new(h)
             }),
             extra: Extra::new(&scene.extra, n).map(Box::new),
+            inserter: (!scene.inserts.is_empty()).then(|| Inserter::new(scene.inserts.clone(), scene.seed, 0.0)),
         };
         if scene.extra.bonds.is_some() {
             // the starting bonds exist from the start (the first frame's energy includes them)
@@ -458,7 +462,34 @@ impl Simulation {
         }
     }
 
+    /// `n` steps, cut at the insertion batches (each runs at the start of the step at its time).
     fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
+        let mut left = n;
+        while left > 0 {
+            let k = match self.inserter.as_mut() {
+                None => left,
+                Some(ins) => {
+                    // a batch runs at the step boundary nearest its time
+                    let (t, h) = (self.step_count as f64 * self.dt, 0.5 * self.dt);
+                    let woke = ins.next_time(t - h) <= t + h && ins.run(t + h, &mut self.particles, &mut self.frozen, &self.walls, &self.domain);
+                    let next = ins.next_time(t + h);
+                    if woke {
+                        self.state_changed();
+                    }
+                    if next.is_finite() {
+                        (((next - t) / self.dt).round().max(1.0) as u64).min(left)
+                    } else {
+                        left
+                    }
+                }
+            };
+            self.run_steps(k)?;
+            left -= k;
+        }
+        Ok(())
+    }
+
+    fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
         if self.hard.is_some() {
             return self.hard_steps(n);
         }

@@ -90,6 +90,8 @@ pub struct Scene {
     pub gravity: V3,
     /// RNG seed.
     pub seed: u64,
+    /// Insertion blocks (their particles are the dormant slots at the end of `particles`).
+    pub inserts: Vec<crate::insert::InsertPlan>,
     /// Neighbour skin, m.
     pub skin: f64,
     /// Coulomb-overflow rule.

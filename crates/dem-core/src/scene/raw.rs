@@ -21,6 +21,21 @@ pub struct RawScene {
     pub self_gravity: Option<RawSelfGravity>,
     pub bonds: Option<RawBonds>,
     pub cohesion: Option<RawCohesion>,
+    #[serde(default)]
+    pub insert: Vec<RawInsert>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawInsert {
+    pub material: String,
+    pub radius: toml::Value,
+    pub region: RawRegion,
+    pub rate: f64,
+    pub count: usize,
+    pub start: Option<f64>,
+    pub every: Option<f64>,
+    pub velocity: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -6,6 +6,7 @@ use super::{ContactTime, DampingVelocity, Format, Integrator, OutputConfig, Scen
 use crate::domain::Domain;
 use crate::forces::{self, ExtraConfig};
 use crate::hard::HardConfig;
+use crate::insert::{InsertPlan, Region};
 use crate::material::{hooke_damping_ratio, Material, NormalLaw, Overflow, PairOverride, PairTable};
 use crate::neighbor::build_half_list;
 use crate::output::ColorBy;
@@ -498,8 +499,8 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             block_of.push(b);
         }
     }
-    if particles.is_empty() && c.errors.is_empty() {
-        c.bad("particles", "the scene has no particles: add a [[particles]] block");
+    if particles.is_empty() && raw.insert.is_empty() && c.errors.is_empty() {
+        c.bad("particles", "the scene has no particles: add a [[particles]] or an [[insert]] block");
     }
 
     // walls
@@ -657,6 +658,8 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         }
     }
 
+    let inserts = insert_blocks(raw, c, &materials, &mut particles, &mut rng, s.duration);
+
     let extra = extra_config(raw, c, hard, &domain);
 
     // contact duration and dt
@@ -745,6 +748,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         duration: s.duration,
         gravity,
         seed,
+        inserts,
         skin,
         overflow,
         damping_velocity,
@@ -1120,6 +1124,70 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, ball: Option<(V3, f64)>, radii: &
         }
     }
     Ok(out)
+}
+
+/// `[[insert]]` blocks: each appends its dormant slots (radii drawn now, from the scene's
+/// generator; flagged removed until inserted) to `particles`.
+fn insert_blocks(raw: &RawScene, c: &mut Ctx, materials: &[Material], particles: &mut Particles, rng: &mut Rng, duration: f64) -> Vec<InsertPlan> {
+    let mut plans = Vec::new();
+    for (b, ins) in raw.insert.iter().enumerate() {
+        let key = |f: &str| format!("insert[{b}].{f}");
+        let mat = materials.iter().position(|m| m.name == ins.material);
+        if mat.is_none() {
+            let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+            c.bad(key("material"), format!("no material named \"{}\"; defined: {}", ins.material, names.join(", ")));
+        }
+        let radii = radius_range(c, &ins.radius, &key("radius"));
+        let (rmin, rmax) = radii.unwrap_or((0.0, 0.0));
+        let ok = c.check(ins.rate.is_finite() && ins.rate > 0.0, key("rate"), "must be a positive number of particles per second")
+            & c.check(ins.count > 0 && ins.count <= 50_000_000, key("count"), "must be 1 to 5e7 particles");
+        let start = ins.start.unwrap_or(0.0);
+        let every = ins.every.unwrap_or((duration / 100.0).min(0.01));
+        let ok = ok
+            & c.check(start.is_finite() && start >= 0.0, key("start"), "must be a time >= 0 in s")
+            & c.check(every.is_finite() && every > 0.0, key("every"), "must be a positive time between batches in s");
+        let velocity = c.finite3(&ins.velocity.unwrap_or([0.0; 3]), &key("velocity"));
+        let region = match (&ins.region.box_, &ins.region.sphere) {
+            (Some(bx), None) => {
+                let lo = c.finite3(&bx.min, &key("region.box.min"));
+                let hi = c.finite3(&bx.max, &key("region.box.max"));
+                c.check(
+                    (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
+                    key("region.box.max"),
+                    "the box must be wider than the largest diameter along every axis",
+                )
+                .then_some(Region::Box { lo, hi })
+            }
+            (None, Some(sp)) => {
+                let centre = c.finite3(&sp.center, &key("region.sphere.center"));
+                c.check(
+                    sp.radius.is_finite() && sp.radius > rmax,
+                    key("region.sphere.radius"),
+                    "must be a radius (m) larger than the largest particle radius",
+                )
+                .then_some(Region::Sphere { centre, radius: sp.radius })
+            }
+            _ => {
+                c.bad(key("region"), "give the region as `box = { min, max }` or `sphere = { center, radius }` (one of them)");
+                None
+            }
+        };
+        let (Some(region), Some(mat), Some(_), true) = (region, mat, radii, ok) else { continue };
+        let first = particles.len();
+        let density = materials[mat].density;
+        let parked = match region {
+            Region::Box { lo, hi } => (lo + hi) * 0.5,
+            Region::Sphere { centre, .. } => centre,
+        };
+        for _ in 0..ins.count {
+            let r = if rmax > rmin { rng.range(rmin, rmax) } else { rmin };
+            particles.push(particles.len() as u64, parked, velocity, V3::zeros(), r, density, mat as u32);
+            let i = particles.len() - 1;
+            particles.removed[i] = true;
+        }
+        plans.push(InsertPlan { first, count: ins.count, region, rate: ins.rate, start, every, velocity });
+    }
+    plans
 }
 
 /// Shortest contact duration among the pairs that can occur (particle-particle for every pair of
