@@ -55,7 +55,8 @@ def analyse(path, frame=-1):
         radius = part["radius"][:]
         t = float(part["position/time"][frame])
         ke = f["observables/kinetic_energy/value"][frame]
-    keep = np.isfinite(pos).all(axis=1)
+        removed = part["removed/value"][frame].astype(bool) if "removed" in part else np.zeros(len(radius), bool)
+    keep = np.isfinite(pos).all(axis=1) & ~removed  # removed: destroyed, or not yet inserted
     theta, rs, hs, sel, fit = angle(pos[keep], radius[keep])
     return dict(angle=theta, time=t, kinetic=float(ke), rings=rs, heights=hs, flank=sel, fit=fit, n=int(keep.sum()))
 
