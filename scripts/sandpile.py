@@ -108,7 +108,7 @@ def sweep(out):
     for mu_s in [0.1, 0.3, 0.5, 0.8]:
         for mu_r in [0.0, 0.05, 0.1]:
             d = out / f"mus{mu_s}-mur{mu_r}"
-            sets = ["--set", f"material[0].friction={mu_s}", "--set", f"material[0].rolling-friction={mu_r}"]
+            sets = ["--set", f"material.0.friction={mu_s}", "--set", f"material.0.rolling-friction={mu_r}"]
             subprocess.run([str(cli), "run", str(ROOT / "scenes" / "sandpile.toml"), "--out", str(d), "--quiet", *sets], check=True)
             res = analyse(str(d / "sandpile.h5"))
             rows.append((mu_s, mu_r, res["angle"]))

@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Silo discharge against the Beverloo law (scenes/silo.toml) from runs' HDF5 output.
+
+Mass flow W: the slope of the removed mass (grains that left through the outlet and met the sink)
+against time, fitted over the steady part (from the time a tenth of the run's outflow has left
+to the time 60% of the grains above the outlet have; the silo then still holds a column higher
+than its width, where the rate does not depend on the fill height). Bulk density rho_b: the
+mass of the grains with centres between heights 10 and 20 mm, over that slab of the silo (its
+width from the grains' extent at the start), averaged over the window's frames in which the
+column still stands above 25 mm.
+
+    python3 scripts/beverloo.py RUN.h5                  # W, rho_b, C at k = 1.5
+    python3 scripts/beverloo.py --sweep [--plot P.png]  # D = 4 .. 7 grain diameters: fit C and k
+"""
+import argparse
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+G = 9.81
+K_BEVERLOO, C_BEVERLOO = 1.5, 0.58
+
+
+def analyse(path):
+    with h5py.File(path, "r") as f:
+        part = f["particles/all"]
+        mass = part["mass"][:]
+        radius = part["radius"][:]
+        removed = part["removed/value"][:].astype(bool)
+        t = part["removed/time"][:]
+        pos = part["position/value"]
+        scene = f["parameters"].attrs["scene"]
+        hole = None
+        for g in f["parameters/walls"].values():
+            if "hole-radius" in g.attrs:
+                hole = float(np.ravel(g.attrs["hole-radius"])[0])
+        out_mass = (removed * mass).sum(axis=1)
+        total = mass.sum()
+        lo, hi = 0.1 * out_mass[-1], 0.6 * total
+        sel = (out_mass >= lo) & (out_mass <= hi)
+        if sel.sum() < 5:
+            raise SystemExit(f"{path}: fewer than five frames in the steady discharge window")
+        w, b = np.polyfit(t[sel], out_mass[sel], 1)
+        resid = out_mass[sel] - (w * t[sel] + b)
+        r2 = 1.0 - (resid ** 2).sum() / ((out_mass[sel] - out_mass[sel].mean()) ** 2).sum()
+        # the silo's inner width from the grains' lateral extent at the start
+        x0 = pos[0]
+        width = 2.0 * (np.abs(x0[:, :2]).max() + radius.max())
+        rho = []
+        for k in np.nonzero(sel)[0]:
+            z = pos[k][:, 2]
+            live = ~removed[k]
+            if z[live].max() < 0.025:
+                continue  # the slab is no longer buried
+            inside = live & (z > 0.010) & (z < 0.020)
+            rho.append(mass[inside].sum() / (width * width * 0.010))
+        if not rho:
+            raise SystemExit(f"{path}: the column fell below 25 mm before the window: no bulk density")
+    d = 2.0 * float(np.median(radius))
+    return dict(W=w, r2=r2, rho_b=float(np.mean(rho)), D=2.0 * hole if hole else float("nan"), d=d, t0=t[sel][0], t1=t[sel][-1])
+
+
+def beverloo(rho_b, D, d, C=C_BEVERLOO, k=K_BEVERLOO):
+    return C * rho_b * math.sqrt(G) * max(D - k * d, 0.0) ** 2.5
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("h5", nargs="?")
+    ap.add_argument("--sweep", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "out" / "silo-sweep"))
+    ap.add_argument("--plot")
+    ap.add_argument("--reuse", action="store_true", help="analyse the sweep's existing outputs instead of running them again")
+    a = ap.parse_args(argv)
+    if a.sweep:
+        return sweep(Path(a.out), a.plot, a.reuse)
+    if not a.h5:
+        ap.error("give a run's .h5 file, or --sweep")
+    r = analyse(a.h5)
+    c = r["W"] / (r["rho_b"] * math.sqrt(G) * (r["D"] - K_BEVERLOO * r["d"]) ** 2.5)
+    print(f"{a.h5}: D = {r['D'] * 1e3:.1f} mm = {r['D'] / r['d']:.2f} d; W = {r['W'] * 1e3:.3f} g/s (R^2 {r['r2']:.4f} over {r['t0']:.2f}-{r['t1']:.2f} s); "
+          f"rho_b = {r['rho_b']:.0f} kg/m^3; C at k = {K_BEVERLOO}: {c:.3f} (Beverloo: about {C_BEVERLOO}); "
+          f"Beverloo's W at C = {C_BEVERLOO}, k = {K_BEVERLOO}: {beverloo(r['rho_b'], r['D'], r['d']) * 1e3:.3f} g/s")
+    return 0
+
+
+def sweep(out, plot, reuse=False):
+    cli = ROOT / "target" / "release" / "dem-cli"
+    rows = []
+    for n_d in [4, 5, 6, 7]:
+        hole = n_d * 2e-3 / 2.0
+        d = out / f"D{n_d}d"
+        if not (reuse and (d / "silo.h5").exists()):
+            subprocess.run([str(cli), "run", str(ROOT / "scenes" / "silo.toml"), "--out", str(d), "--quiet", "--set", f"wall.0.hole-radius={hole}"], check=True)
+        r = analyse(str(d / "silo.h5"))
+        rows.append(r)
+        c15 = r["W"] / (r["rho_b"] * math.sqrt(G) * (r["D"] - K_BEVERLOO * r["d"]) ** 2.5)
+        print(f"D = {n_d} d ({r['D'] / r['d']:.2f} d): W = {r['W'] * 1e3:.3f} g/s, R^2 {r['r2']:.4f} over {r['t0']:.2f}-{r['t1']:.2f} s, "
+              f"rho_b {r['rho_b']:.0f} kg/m^3, C at k = 1.5: {c15:.3f}", flush=True)
+    D = np.array([r["D"] for r in rows])
+    W = np.array([r["W"] for r in rows])
+    rho_b = np.mean([r["rho_b"] for r in rows])  # one packing: the runs differ only below the slab
+    d = rows[0]["d"]
+    # W^(2/5) is linear in D: (C rho_b sqrt g)^(2/5) (D - k d)
+    slope, icpt = np.polyfit(D, W ** 0.4, 1)
+    C = slope ** 2.5 / (rho_b * math.sqrt(G))
+    k = -icpt / slope / d
+    c15 = [r["W"] / (rho_b * math.sqrt(G) * (r["D"] - 1.5 * d) ** 2.5) for r in rows]
+    print(f"fit: C = {C:.3f}, k = {k:.2f} (Beverloo: C about 0.58, k about 1.5); C at k = 1.5: " + ", ".join(f"{c:.3f}" for c in c15))
+    if plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        ax.plot(D / d, W * 1e3, "o", label="this engine (soft spheres)")
+        x = np.linspace(D.min() / d - 0.5, D.max() / d + 0.5, 50)
+        ax.plot(x, [beverloo(rho_b, xi * d, d) * 1e3 for xi in x], "-", label="Beverloo, C = 0.58, k = 1.5")
+        ax.plot(x, [beverloo(rho_b, xi * d, d, C, k) * 1e3 for xi in x], "--", label=f"fit: C = {C:.2f}, k = {k:.2f}")
+        ax.set_xlabel("outlet diameter D / d")
+        ax.set_ylabel("mass flow W (g/s)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(plot, dpi=110)
+        print(plot)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
