@@ -5,27 +5,13 @@
 //! 10^6): a symplectic integrator keeps it bounded, a drifting one shows it growing with the
 //! step count. Run: `cargo bench --bench stress [-- STEPS]` (default 10^6).
 
-use dem_suite::{material, sim};
+use dem_suite::{elastic_pile, sim};
 use std::time::Instant;
-
-fn pile(integrator: &str) -> String {
-    format!(
-        "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\nduration = 100.0\ngravity = [0.0, 0.0, -9.81]\nseed = 3\n\n{}\n\
-         [[particles]]\nmaterial = \"m\"\nradius = 1.1e-3\n\
-         lattice = {{ min = [0.0, 0.0, 0.0], max = [0.0154, 0.0154, 0.0154], spacing = 2.2e-3 }}\n\n\
-         [[wall]]\ntype = \"plane\"\norient = [0.0, 0.0, 1.0]\n\
-         [[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norigin = [0.0154, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norigin = [0.0, 0.0154, 0.0]\norient = [0.0, -1.0, 0.0]\n",
-        material("m", "stiffness = 2.0e3\nrestitution = 1.0")
-    )
-}
 
 fn main() {
     let steps: u64 = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(1_000_000);
     for integrator in ["soft", "hybrid"] {
-        let mut s = sim(&pile(integrator));
+        let mut s = sim(&elastic_pile(integrator, 100.0));
         let e0 = s.observe().total();
         let t0 = Instant::now();
         let (mut done, mut decade, mut worst) = (0u64, 1000u64, 0.0f64);

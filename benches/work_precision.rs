@@ -13,7 +13,8 @@
 //! - `gas-energy`: 1000 elastic frictionless spheres in a periodic box for 5 ms; error max |dE| / E,
 //!   stiff soft spheres (Hooke, e = 1) against hard spheres;
 //! - `impact-bed`: a projectile into a bed of touching spheres (the hybrid issue's mixed scene),
-//!   soft against hybrid ([`impact_bed`]).
+//!   soft against hybrid ([`impact_bed`]);
+//! - `packing-fraction`: a settled pile's packing fraction ([`packing_fraction`]).
 //!
 //! Wall time is the stepping only, the fastest of three runs (the machine is shared).
 
@@ -263,6 +264,77 @@ fn impact_bed() -> Vec<Row> {
     rows
 }
 
+/// A settled pile's packing fraction (the work-precision issue's last problem): 1000 grains
+/// (radii 0.9-1.1 mm, k_N = 1000 N/m, e = 0.5, mu_s = 0.5) on a jittered lattice in a 20 x 20 mm
+/// box with periodic sides, settled for 0.25 s; the packing fraction of the slab 4-12 mm above the
+/// floor. Error: |phi / phi_ref - 1| against soft spheres at t_c / 400. A random packing is
+/// chaotic in its initial state, so below some dt the error is the scatter between packings, not
+/// the integrator's (stated in docs/performance.md).
+fn packing_fraction() -> Vec<Row> {
+    let text = |integrator: &str, f: f64| {
+        format!(
+            "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\ndt-fraction = {f}\nduration = 0.25\ngravity = [0.0, 0.0, -9.81]\nseed = 9\n\n\
+             [domain]\nmin = [0.0, 0.0, -0.01]\nmax = [0.02, 0.02, 0.1]\nperiodic = [true, true, false]\n\n\
+             [[material]]\nname = \"m\"\ndensity = 2500.0\nstiffness = 1000.0\nrestitution = 0.5\nfriction = 0.5\n\n\
+             [[particles]]\nmaterial = \"m\"\nradius = {{ min = 0.9e-3, max = 1.1e-3 }}\n\
+             lattice = {{ min = [0.0, 0.0, 0.0002], max = [0.02, 0.02, 0.03], spacing = 2.3e-3, jitter = 0.02 }}\n\
+             random-velocity = {{ speed = 0.05 }}\n\n[[wall]]\ntype = \"plane\"\n"
+        )
+    };
+    let phi = |s: &Simulation| {
+        let (lo, hi) = (0.004, 0.012);
+        let p = &s.particles;
+        // the volume of each sphere inside the slab (spherical caps cut at lo and hi)
+        let cap = |r: f64, h: f64| std::f64::consts::PI * h * h * (3.0 * r - h) / 3.0;
+        let inside = |z: f64, r: f64| {
+            let full = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+            let below = if z + r <= lo {
+                full
+            } else if z - r >= lo {
+                0.0
+            } else {
+                cap(r, lo - (z - r))
+            };
+            let above = if z - r >= hi {
+                full
+            } else if z + r <= hi {
+                0.0
+            } else {
+                cap(r, z + r - hi)
+            };
+            (full - below - above).max(0.0)
+        };
+        let v: f64 = (0..p.len()).map(|i| inside(p.pos[i][2], p.radius[i])).sum();
+        v / (0.02 * 0.02 * (hi - lo))
+    };
+    let run = |integrator: &str, f: f64| {
+        best(|| {
+            let mut s = sim(&text(integrator, f));
+            let steps = (0.25 / s.dt).round() as u64;
+            let t0 = Instant::now();
+            s.steps(steps).expect("steps");
+            (t0.elapsed().as_secs_f64(), phi(&s), s.dt)
+        })
+    };
+    let (_, reference, _) = run("soft", 0.0025);
+    let mut rows = vec![];
+    for integrator in ["soft", "hybrid"] {
+        for f in [0.1, 0.05, 0.02, 0.01, 0.005] {
+            let (wall_s, value, dt) = run(integrator, f);
+            let error = (value / reference - 1.0).abs();
+            println!("packing-fraction {integrator} t_c/{:.0}: phi = {value:.4} (reference {reference:.4})", 1.0 / f);
+            rows.push(Row {
+                integrator: if integrator == "soft" { "soft" } else { "hybrid" },
+                knob: format!("t_c/{:.0}", 1.0 / f),
+                dt,
+                wall_s,
+                error,
+            });
+        }
+    }
+    rows
+}
+
 fn main() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
@@ -286,6 +358,7 @@ fn main() {
         ("sliding-rolling", "|<v_f>/v0 / (5/7) - 1|, sliding sphere, mu = 0.3, <v_f> over 20 periods", sliding_rolling),
         ("gas-energy", "max |dE|/E over 5 ms, 1000 elastic spheres, periodic", gas_energy),
         ("impact-bed", "|E_k/E_k,ref - 1| 1 ms after a 10 m/s projectile hits a settled 400-sphere Hertz bed", impact_bed),
+        ("packing-fraction", "|phi/phi_ref - 1|, slab of a 1000-grain pile settled 0.25 s, periodic sides", packing_fraction),
     ];
     for (name, what, run) in problems {
         if !wanted(name) {

@@ -9,21 +9,11 @@
 //!    opposite, and the torques use moment arms l_p + l_n = |r_p - r_n| (physics.md).
 
 use dem_core::V3;
-use dem_suite::{material, sim};
+use dem_suite::{elastic_pile, material, sim};
 
 #[test]
 fn elastic_pile_conserves_energy() {
-    let text = format!(
-        "[simulation]\ndt = \"auto\"\nduration = 1.0\ngravity = [0.0, 0.0, -9.81]\nseed = 3\n\n{}\n\
-         [[particles]]\nmaterial = \"m\"\nradius = 1.1e-3\n\
-         lattice = {{ min = [0.0, 0.0, 0.0], max = [0.0154, 0.0154, 0.0154], spacing = 2.2e-3 }}\n\n\
-         [[wall]]\ntype = \"plane\"\norient = [0.0, 0.0, 1.0]\n\
-         [[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norigin = [0.0154, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\
-         [[wall]]\ntype = \"plane\"\norigin = [0.0, 0.0154, 0.0]\norient = [0.0, -1.0, 0.0]\n",
-        material("m", "stiffness = 2.0e3\nrestitution = 1.0")
-    );
+    let text = elastic_pile("soft", 1.0);
     let mut s = sim(&text);
     let n = s.particles.len();
     assert_eq!(n, 343);

@@ -73,3 +73,20 @@ pub fn uniform_ball(n: usize, seed: u64) -> Vec<V3> {
     }
     out
 }
+
+/// The elastic (restitution 1), frictionless pile of tests/conservation.rs and the stress bench:
+/// a touching 7 x 7 x 7 lattice of 1.1 mm spheres in a box under gravity, which compresses under
+/// its weight and keeps ringing.
+pub fn elastic_pile(integrator: &str, duration: f64) -> String {
+    format!(
+        "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\nduration = {duration}\ngravity = [0.0, 0.0, -9.81]\nseed = 3\n\n{}\n\
+         [[particles]]\nmaterial = \"m\"\nradius = 1.1e-3\n\
+         lattice = {{ min = [0.0, 0.0, 0.0], max = [0.0154, 0.0154, 0.0154], spacing = 2.2e-3 }}\n\n\
+         [[wall]]\ntype = \"plane\"\norient = [0.0, 0.0, 1.0]\n\
+         [[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\
+         [[wall]]\ntype = \"plane\"\norigin = [0.0154, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\
+         [[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\
+         [[wall]]\ntype = \"plane\"\norigin = [0.0, 0.0154, 0.0]\norient = [0.0, -1.0, 0.0]\n",
+        material("m", "stiffness = 2.0e3\nrestitution = 1.0")
+    )
+}

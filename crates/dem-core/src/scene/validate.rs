@@ -407,33 +407,12 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         }
         if let Some(r) = &p.random {
             // a box, or a sphere (placed in its bounding box, kept if wholly inside)
-            let region = match (&r.region.box_, &r.region.sphere) {
-                (Some(b), None) => {
-                    let lo = c.finite3(&b.min, &key("random.region.box.min"));
-                    let hi = c.finite3(&b.max, &key("random.region.box.max"));
-                    c.check(
-                        (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
-                        key("random.region.box.max"),
-                        "the box must be wider than the largest diameter along every axis",
-                    )
-                    .then_some((lo, hi, None, "random.region.box.max"))
+            let region = region(c, &r.region, rmax, &key("random.region")).map(|g| match g {
+                Region::Box { lo, hi } => (lo, hi, None, "random.region.box.max"),
+                Region::Sphere { centre, radius } => {
+                    (centre - V3::repeat(radius), centre + V3::repeat(radius), Some((centre, radius)), "random.region.sphere.radius")
                 }
-                (None, Some(sp)) => {
-                    let centre = c.finite3(&sp.center, &key("random.region.sphere.center"));
-                    c.check(
-                        sp.radius.is_finite() && sp.radius > rmax,
-                        key("random.region.sphere.radius"),
-                        "must be a radius (m) larger than the largest particle radius",
-                    )
-                    .then(|| {
-                        (centre - V3::repeat(sp.radius), centre + V3::repeat(sp.radius), Some((centre, sp.radius)), "random.region.sphere.radius")
-                    })
-                }
-                _ => {
-                    c.bad(key("random.region"), "give the region as `box = { min, max }` or `sphere = { center, radius }` (one of them)");
-                    None
-                }
-            };
+            });
             let ok = c.check(r.count > 0 && r.count <= 50_000_000, key("random.count"), "must be 1 to 5e7");
             if let (Some((lo, hi, ball, region_key)), true) = (region, ok) {
                 let radii: Vec<f64> = (0..r.count).map(|_| draw_radius(&mut rng)).collect();
@@ -1126,6 +1105,36 @@ fn place_random(rng: &mut Rng, lo: V3, hi: V3, ball: Option<(V3, f64)>, radii: &
     Ok(out)
 }
 
+/// A region (`box = { min, max }` or `sphere = { center, radius }`) that holds particles up to
+/// radius `rmax`; `key` names it in errors.
+fn region(c: &mut Ctx, r: &RawRegion, rmax: f64, key: &str) -> Option<Region> {
+    match (&r.box_, &r.sphere) {
+        (Some(b), None) => {
+            let lo = c.finite3(&b.min, &format!("{key}.box.min"));
+            let hi = c.finite3(&b.max, &format!("{key}.box.max"));
+            c.check(
+                (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
+                format!("{key}.box.max"),
+                "the box must be wider than the largest diameter along every axis",
+            )
+            .then_some(Region::Box { lo, hi })
+        }
+        (None, Some(sp)) => {
+            let centre = c.finite3(&sp.center, &format!("{key}.sphere.center"));
+            c.check(
+                sp.radius.is_finite() && sp.radius > rmax,
+                format!("{key}.sphere.radius"),
+                "must be a radius (m) larger than the largest particle radius",
+            )
+            .then_some(Region::Sphere { centre, radius: sp.radius })
+        }
+        _ => {
+            c.bad(key, "give the region as `box = { min, max }` or `sphere = { center, radius }` (one of them)");
+            None
+        }
+    }
+}
+
 /// `[[insert]]` blocks: each appends its dormant slots (radii drawn now, from the scene's
 /// generator; flagged removed until inserted) to `particles`.
 fn insert_blocks(raw: &RawScene, c: &mut Ctx, materials: &[Material], particles: &mut Particles, rng: &mut Rng, duration: f64) -> Vec<InsertPlan> {
@@ -1147,31 +1156,7 @@ fn insert_blocks(raw: &RawScene, c: &mut Ctx, materials: &[Material], particles:
             & c.check(start.is_finite() && start >= 0.0, key("start"), "must be a time >= 0 in s")
             & c.check(every.is_finite() && every > 0.0, key("every"), "must be a positive time between batches in s");
         let velocity = c.finite3(&ins.velocity.unwrap_or([0.0; 3]), &key("velocity"));
-        let region = match (&ins.region.box_, &ins.region.sphere) {
-            (Some(bx), None) => {
-                let lo = c.finite3(&bx.min, &key("region.box.min"));
-                let hi = c.finite3(&bx.max, &key("region.box.max"));
-                c.check(
-                    (0..3).all(|k| hi[k] - lo[k] > 2.0 * rmax),
-                    key("region.box.max"),
-                    "the box must be wider than the largest diameter along every axis",
-                )
-                .then_some(Region::Box { lo, hi })
-            }
-            (None, Some(sp)) => {
-                let centre = c.finite3(&sp.center, &key("region.sphere.center"));
-                c.check(
-                    sp.radius.is_finite() && sp.radius > rmax,
-                    key("region.sphere.radius"),
-                    "must be a radius (m) larger than the largest particle radius",
-                )
-                .then_some(Region::Sphere { centre, radius: sp.radius })
-            }
-            _ => {
-                c.bad(key("region"), "give the region as `box = { min, max }` or `sphere = { center, radius }` (one of them)");
-                None
-            }
-        };
+        let region = region(c, &ins.region, rmax, &key("region"));
         let (Some(region), Some(mat), Some(_), true) = (region, mat, radii, ok) else { continue };
         let first = particles.len();
         let density = materials[mat].density;
