@@ -235,9 +235,6 @@ fn impact_bed() -> Vec<Row> {
                 "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\ndt-fraction = {f}\nduration = {}\ngravity = [0.0, 0.0, -9.81]\n\n{mat}\n{body}",
                 t_hit + duration
             );
-            if let Ok(d) = std::env::var("DUMP_SCENE") {
-                let _ = std::fs::write(format!("{d}/impact-bed-{integrator}.toml"), &text);
-            }
             let mut s = sim(&text);
             let steps = ((t_hit + duration) / s.dt).round() as u64;
             let t0 = Instant::now();
@@ -247,18 +244,20 @@ fn impact_bed() -> Vec<Row> {
         })
     };
     let (_, reference, _) = run("soft", 0.00125);
+    soft_and_hybrid(&[0.1, 0.05, 0.02, 0.01, 0.005, 0.0025], |integrator, f| {
+        let (wall_s, ke, dt) = run(integrator, f);
+        (wall_s, (ke / reference - 1.0).abs(), dt)
+    })
+}
+
+/// Rows of soft spheres and the hybrid over dt = t_c x each fraction; `run(integrator, fraction)`
+/// gives (stepping seconds, error, dt).
+fn soft_and_hybrid(fractions: &[f64], run: impl Fn(&'static str, f64) -> (f64, f64, f64)) -> Vec<Row> {
     let mut rows = vec![];
     for integrator in ["soft", "hybrid"] {
-        for f in [0.1, 0.05, 0.02, 0.01, 0.005, 0.0025] {
-            let (wall_s, ke, dt) = run(integrator, f);
-            let error = (ke / reference - 1.0).abs();
-            rows.push(Row {
-                integrator: if integrator == "soft" { "soft" } else { "hybrid" },
-                knob: format!("t_c/{:.0}", 1.0 / f),
-                dt,
-                wall_s,
-                error,
-            });
+        for &f in fractions {
+            let (wall_s, error, dt) = run(integrator, f);
+            rows.push(Row { integrator, knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error });
         }
     }
     rows
@@ -317,22 +316,11 @@ fn packing_fraction() -> Vec<Row> {
         })
     };
     let (_, reference, _) = run("soft", 0.0025);
-    let mut rows = vec![];
-    for integrator in ["soft", "hybrid"] {
-        for f in [0.1, 0.05, 0.02, 0.01, 0.005] {
-            let (wall_s, value, dt) = run(integrator, f);
-            let error = (value / reference - 1.0).abs();
-            println!("packing-fraction {integrator} t_c/{:.0}: phi = {value:.4} (reference {reference:.4})", 1.0 / f);
-            rows.push(Row {
-                integrator: if integrator == "soft" { "soft" } else { "hybrid" },
-                knob: format!("t_c/{:.0}", 1.0 / f),
-                dt,
-                wall_s,
-                error,
-            });
-        }
-    }
-    rows
+    soft_and_hybrid(&[0.1, 0.05, 0.02, 0.01, 0.005], |integrator, f| {
+        let (wall_s, value, dt) = run(integrator, f);
+        println!("packing-fraction {integrator} t_c/{:.0}: phi = {value:.4} (reference {reference:.4})", 1.0 / f);
+        (wall_s, (value / reference - 1.0).abs(), dt)
+    })
 }
 
 fn main() {
