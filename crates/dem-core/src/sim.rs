@@ -303,13 +303,8 @@ impl Simulation {
     fn update_neighbors(&mut self, max_disp2: f64) {
         let wall_disp = if self.walls.is_empty() { 0.0 } else { self.nl.wall_drift(&self.walls, self.time) };
         let reach = self.v_max * self.dt + self.walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max) * self.dt;
-        // a step that moves particles by a good part of the skin (a dilute hybrid gas) would
-        // rebuild at every step: widen the skin to ten reaches (a list then lasts four steps), as
-        // the hard-sphere list does
-        let widen = 2.0 * reach >= 0.8 * self.nl.skin;
-        if widen {
-            self.nl.skin = 10.0 * reach;
-        }
+        // a dilute hybrid gas moves by a good part of the skin each step: widen it rather than rebuild every step
+        let widen = self.nl.widen_for(reach);
         if widen || self.nl.stale(max_disp2, wall_disp, reach, self.particles.len()) {
             let t0 = Instant::now();
             let p = &self.particles;

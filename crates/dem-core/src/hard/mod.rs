@@ -366,16 +366,6 @@ impl HardState {
         1.25 * v_max + w.gravity.norm() * dt + 2.0 * v_wall
     }
 
-    /// Widens the skin if a fresh list could not cover `reach` for long (a build must leave every
-    /// particle reach < skin / 2 from missing a partner); returns true if it did.
-    fn fit_skin(&mut self, reach: f64) -> bool {
-        if 2.0 * reach < 0.8 * self.nl.skin {
-            return false;
-        }
-        self.nl.skin = 10.0 * reach; // a list then lasts about four steps
-        true
-    }
-
     /// Rebuilds the neighbour list at the particles' current positions (all at time t).
     fn rebuild(&mut self, w: &World, t: f64) {
         self.nl.build(&w.p.pos, &w.p.radius, w.domain, w.walls, t, &w.p.removed);
@@ -421,7 +411,7 @@ impl HardState {
         }
         self.v_bound = Self::speed_bound(w, dt);
         let wall_disp = if w.walls.is_empty() { 0.0 } else { self.nl.wall_drift(w.walls, t0) };
-        let widened = self.fit_skin(self.v_bound * dt);
+        let widened = self.nl.widen_for(self.v_bound * dt);
         if widened || self.nl.stale(self.disp2, wall_disp, self.v_bound * dt, n) {
             self.rebuild(w, t0);
         }
@@ -489,7 +479,7 @@ impl HardState {
                     self.advance(w, k, e.t);
                 }
                 self.v_bound = Self::speed_bound(w, t1 - e.t);
-                self.fit_skin(self.v_bound * (t1 - e.t));
+                self.nl.widen_for(self.v_bound * (t1 - e.t));
                 self.rebuild(w, e.t);
                 self.predict_all(w, e.t, t1);
                 continue;

@@ -70,6 +70,17 @@ impl NeighborList {
         &self.x_ref
     }
 
+    /// Widens the skin to ten reaches when a fresh list could not cover `reach` (the distance a
+    /// particle may travel in a step) for long: a build must leave every particle less than
+    /// skin / 2 from missing a partner. Returns true if it did (the list must then be rebuilt).
+    pub fn widen_for(&mut self, reach: f64) -> bool {
+        if 2.0 * reach < 0.8 * self.skin {
+            return false;
+        }
+        self.skin = 10.0 * reach; // a list then lasts about four steps
+        true
+    }
+
     /// True when the list may miss a contact: a particle's displacement since the last build
     /// (`max_disp2` is the largest squared one) plus the walls' (`wall_disp`) plus the reach of a
     /// contact beginning within the step (`reach`) exceeds skin/2; or the list was never built.
