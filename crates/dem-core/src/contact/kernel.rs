@@ -522,31 +522,29 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     if c.mode == Finish::None || c.frozen.is_some_and(|f| f[i]) {
                         continue;
                     }
-                    // closing half kick of this step
+                    // closing half kick of this step, on copies held in registers (a reload of
+                    // a position just stored a component at a time stalls the store buffer)
+                    let (mut x, mut v, mut w) = (xs[a], vs[a], ws[a]);
                     let dv = fi * (h / m);
                     let dw = ti * (h / c.inertia[i]);
-                    vs[a] += dv;
-                    ws[a] += dw;
+                    v += dv;
+                    w += dw;
                     if c.mode == Finish::KickDrift {
                         // opening half kick and drift of the next step (the same function as the
                         // separate pass, so results do not depend on the fusion)
-                        crate::integrate::ss::open_step(
-                            &mut xs[a],
-                            &mut vs[a],
-                            &mut ws[a],
-                            &mut vps[a],
-                            &mut wps[a],
-                            dv,
-                            dw,
-                            c.dt,
-                            c.domain,
-                            c.predict,
-                        );
-                        v2 = v2.max(vps[a].norm_squared());
-                        d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
+                        let (mut vp, mut wp) = (vps[a], wps[a]);
+                        crate::integrate::ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
+                        v2 = v2.max(vp.norm_squared());
+                        d2 = d2.max(if have_ref { c.domain.delta(&x, &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
+                        vps[a] = vp;
+                        wps[a] = wp;
+                        xs[a] = x;
                     }
-                    let ok = vs[a].iter().chain(ws[a].iter()).chain(xs[a].iter()).all(|x| x.is_finite());
-                    if !ok && bad == usize::MAX {
+                    vs[a] = v;
+                    ws[a] = w;
+                    // one test for NaN and infinity in all nine numbers: their sum is finite
+                    // only if each is (short of overflow near 1e308, itself a blown-up state)
+                    if !(v.sum() + w.sum() + x.sum()).is_finite() && bad == usize::MAX {
                         bad = i;
                     }
                 }
