@@ -3,8 +3,9 @@
 spacing 1.995 mm of 1 mm grains, so every grain starts in contact with six neighbours; friction
 and rolling friction on, as in the hopper) run for 200 steps with the grains listed in lattice
 order and again in a random order (the same positions, shuffled: a bed that has flowed for a
-while, since the engine never reorders particles). Prints the stepping time per particle-step of
-each, the median of REPS alternating runs, and their ratio.
+while), each with the engine's Morton renumbering (`sort-every`, default) and without it
+(`sort-every = 0`). Prints the stepping time per particle-step of each, the median of REPS
+alternating runs, and their ratios.
 
     python3 benches/memory_order.py [REPS] [THREADS]     (defaults 3 and 1)
 """
@@ -56,21 +57,26 @@ def main(argv):
     pos = [(i * s, j * s, k * s) for k in range(n) for j in range(n) for i in range(n)]
     shuffled = pos[:]
     random.Random(1).shuffle(shuffled)
-    times = {"lattice order": [], "shuffled": []}
+    cases = {"lattice order": ("lattice order", []), "shuffled": ("shuffled", []),
+             "lattice, unsorted": ("lattice order", ["--set", "simulation.sort-every=0"]),
+             "shuffled, unsorted": ("shuffled", ["--set", "simulation.sort-every=0"])}
+    times = {k: [] for k in cases}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         write(tmp / "lattice order.toml", pos)
         write(tmp / "shuffled.toml", shuffled)
         for _ in range(reps):
-            for name in times:
-                out = subprocess.run([str(CLI), "run", str(tmp / f"{name}.toml"), "--out", str(tmp / "o"), "--threads", threads],
+            for name, (scene, extra) in cases.items():
+                out = subprocess.run([str(CLI), "run", str(tmp / f"{scene}.toml"), "--out", str(tmp / "o"), "--threads", threads] + extra,
                                      capture_output=True, text=True, check=True)
                 us = float(re.search(r"([0-9.]+) us per particle-step", out.stdout + out.stderr).group(1))
                 times[name].append(us)
     med = {k: sorted(v)[len(v) // 2] for k, v in times.items()}
     for k, v in times.items():
-        print(f"{k:14s} median {med[k]:.4f} us per particle-step (runs: {', '.join(f'{x:.4f}' for x in v)})")
-    print(f"shuffled / lattice order: {med['shuffled'] / med['lattice order']:.2f}")
+        print(f"{k:19s} median {med[k]:.4f} us per particle-step (runs: {', '.join(f'{x:.4f}' for x in v)})")
+    print(f"unsorted: shuffled / lattice order: {med['shuffled, unsorted'] / med['lattice, unsorted']:.2f}")
+    print(f"sorted:   shuffled / lattice order: {med['shuffled'] / med['lattice order']:.2f}")
+    print(f"shuffled: unsorted / sorted: {med['shuffled, unsorted'] / med['shuffled']:.2f}")
     return 0
 
 

@@ -164,6 +164,41 @@ pub struct Simulation {
     pub extra: Option<Box<Extra>>,
     /// Particle insertion (`None` without `[[insert]]` blocks).
     pub inserter: Option<Inserter>,
+    /// Steps between Morton renumberings within a call (`simulation.sort-every`; 0: never).
+    sort_every: u64,
+    /// Renumberings so far (each way).
+    renumberings: u64,
+}
+
+/// Fewest steps in a call of [`Simulation::steps`] for the particles to be renumbered in it (a
+/// call renumbers twice, into Morton order and back, each about the cost of a neighbour build).
+const SORT_MIN_STEPS: u64 = 100;
+
+/// Fewest particles for renumbering: below two force blocks every pair is summed within one
+/// block and the state fits in cache anyway.
+const SORT_MIN_PARTICLES: usize = 2048;
+
+/// Morton (Z-order) key of a cell: the bits of its three 21-bit coordinates interleaved.
+fn morton(c: [u64; 3]) -> u64 {
+    let spread = |v: u64| -> u64 {
+        let mut x = v & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f_0000_0000_ffff;
+        x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    };
+    spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2
+}
+
+/// Reorders `v` so that slot k holds what slot `perm[k]` held, in its own allocation: the
+/// particle arrays are never reallocated once a scene is built (the Python module's live views
+/// point into them).
+fn permute<T: Copy>(v: &mut [T], perm: &[u32]) {
+    if v.len() == perm.len() {
+        let moved: Vec<T> = perm.iter().map(|&i| v[i as usize]).collect();
+        v.copy_from_slice(&moved);
+    }
 }
 
 impl Simulation {
@@ -208,6 +243,8 @@ impl Simulation {
             }),
             extra: Extra::new(&scene.extra, n).map(Box::new),
             inserter: (!scene.inserts.is_empty()).then(|| Inserter::new(scene.inserts.clone(), scene.seed, 0.0)),
+            sort_every: scene.sort_every,
+            renumberings: 0,
         };
         for &(i, w) in &scene.glued {
             sim.glue(i, w);
@@ -240,6 +277,12 @@ impl Simulation {
             return 0;
         }
         self.kernel.history_bytes()
+    }
+
+    /// Renumberings of the particles so far (into Morton order and back to id order count one
+    /// each).
+    pub fn renumberings(&self) -> u64 {
+        self.renumberings
     }
 
     /// Neighbour-list builds so far.
@@ -445,8 +488,15 @@ impl Simulation {
 
     /// Advances `n` steps. Between the steps of one call the closing half kick of a step and the
     /// opening half kick and drift of the next run in one pass (the same arithmetic as separate
-    /// passes, so the result does not depend on how a run is cut into calls); on return the
-    /// state is at a full step.
+    /// passes); on return the state is at a full step, with the particles in id order.
+    ///
+    /// A soft-sphere call of at least 100 steps on a plain scene of at least 2048 particles
+    /// renumbers them in Morton order at its start and every `sort-every` steps, and back at its
+    /// end ([`Self::renumber`]). That changes the order of the sums over a particle's contacts,
+    /// so the same run cut into other calls agrees to round-off, not to the bit; the same calls
+    /// (as `dem-cli run` makes at frames and checkpoints, resumed or not) agree to the bit on any
+    /// number of threads. Smaller scenes and shorter calls are never renumbered, and agree to
+    /// the bit however the run is cut.
     pub fn steps(&mut self, n: u64) -> Result<(), StepError> {
         if n == 0 {
             return Ok(());
@@ -515,6 +565,97 @@ impl Simulation {
             return res;
         }
         self.initial_forces();
+        let sort = self.may_renumber(n);
+        if sort {
+            self.renumber(&self.morton_order());
+        }
+        let res = self.soft_steps(n, sort);
+        if sort {
+            // every caller, output and checkpoint sees the particles in id order
+            self.renumber(&self.id_order());
+        }
+        res
+    }
+
+    /// True when a call of `n` soft-sphere steps renumbers the particles in Morton order of their
+    /// positions (and back at its end): a scene large enough to gain, with no per-particle state
+    /// outside the particle arrays and the contact history (no insertion, bonds, cohesion or
+    /// self-gravity, no sticking or removing walls).
+    fn may_renumber(&self, n: u64) -> bool {
+        self.sort_every > 0
+            && n >= SORT_MIN_STEPS
+            && self.particles.len() >= SORT_MIN_PARTICLES
+            && self.hard.is_none()
+            && self.hybrid.is_none()
+            && self.extra.is_none()
+            && self.inserter.is_none()
+            && !self.special_walls
+    }
+
+    /// The particles in Morton order of their neighbour-search cells, ties by id: pairs then
+    /// lie mostly within a force block and their partners' data near in memory. A particle's
+    /// partners are otherwise wherever the scene listed them, and a flowing bed scatters them.
+    fn morton_order(&self) -> Vec<u32> {
+        let p = &self.particles;
+        let h = 2.0 * p.max_radius() + self.nl.skin;
+        let lo = p.pos.iter().fold(V3::repeat(f64::INFINITY), |a, x| a.inf(x));
+        let key = |x: &V3| {
+            let c = (x - lo) / h;
+            morton([c[0] as u64, c[1] as u64, c[2] as u64])
+        };
+        let keys: Vec<(u64, u64)> = p.pos.iter().zip(&p.id).map(|(x, &id)| (key(x), id)).collect();
+        let mut perm: Vec<u32> = (0..p.len() as u32).collect();
+        perm.sort_unstable_by_key(|&k| keys[k as usize]);
+        perm
+    }
+
+    /// The particles in id order (ids are the slots a scene builds: 0..n).
+    fn id_order(&self) -> Vec<u32> {
+        let mut perm = vec![0u32; self.particles.len()];
+        for (k, &id) in self.particles.id.iter().enumerate() {
+            perm[id as usize] = k as u32;
+        }
+        perm
+    }
+
+    /// Moves particle `perm[k]` to slot k, with every per-particle array, the neighbour list and
+    /// the contact history (a pair whose two particles change places sees its springs from the
+    /// other side). No result changes beyond round-off: the sums over a particle's contacts take
+    /// them in another order.
+    fn renumber(&mut self, perm: &[u32]) {
+        if perm.iter().enumerate().all(|(k, &o)| k == o as usize) {
+            return;
+        }
+        let t0 = Instant::now();
+        let mut inv = vec![0u32; perm.len()];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old as usize] = new as u32;
+        }
+        let moved = self.nl.renumber(&inv);
+        self.kernel.renumber_history(&moved);
+        let p = &mut self.particles;
+        permute(&mut p.id, perm);
+        permute(&mut p.pos, perm);
+        permute(&mut p.vel, perm);
+        permute(&mut p.omega, perm);
+        permute(&mut p.radius, perm);
+        permute(&mut p.mass, perm);
+        permute(&mut p.inertia, perm);
+        permute(&mut p.material, perm);
+        permute(&mut p.force, perm);
+        permute(&mut p.torque, perm);
+        permute(&mut p.removed, perm);
+        permute(&mut self.vel_pred, perm);
+        permute(&mut self.omega_pred, perm);
+        permute(&mut self.frozen, perm);
+        permute(&mut self.stuck, perm);
+        self.renumberings += 1;
+        self.times.neighbor += t0.elapsed().as_secs_f64();
+    }
+
+    /// `n` soft-sphere steps; with `sort`, the particles are renumbered in Morton order every
+    /// `sort_every` steps of the call.
+    fn soft_steps(&mut self, n: u64, sort: bool) -> Result<(), StepError> {
         let t0 = Instant::now();
         let (mut v_max, mut disp2) = ss::kick_drift(
             &mut self.particles,
@@ -530,6 +671,9 @@ impl Simulation {
         for k in 0..n {
             self.v_max = v_max;
             self.time = (self.step_count + 1) as f64 * self.dt;
+            if sort && k > 0 && k % self.sort_every == 0 {
+                self.renumber(&self.morton_order());
+            }
             self.update_neighbors(disp2); // rebuilds only past skin/2
             if let Some(pair) = self.pair_pass(true) {
                 // checked every step, so a run cannot tunnel through between frames

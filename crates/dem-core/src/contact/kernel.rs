@@ -5,7 +5,7 @@ use crate::diag::StageTimes;
 use crate::domain::Domain;
 use crate::hard::hybrid::Hybrid;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
-use crate::neighbor::{NeighborList, OldList};
+use crate::neighbor::{NeighborList, OldList, Renumbering};
 use crate::state::V3;
 use crate::walls::{Placed, Wall};
 use rayon::prelude::*;
@@ -165,6 +165,8 @@ pub trait StepKernel: Send + Sync {
     fn finish(&mut self, ctx: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut;
     /// Carries contact history over a neighbour-list rebuild.
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList);
+    /// Carries contact history over a renumbering of the particles ([`NeighborList::renumber`]).
+    fn renumber_history(&mut self, r: &Renumbering);
     /// Every current contact with its force and elastic energy (no state is changed).
     fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord>;
     /// The law combination, e.g. "hooke + tangential spring".
@@ -568,6 +570,20 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         self.pair_hist = carry(&nl.carry_map(old), &self.pair_hist);
         self.wall_hist = carry(&wall_map, &self.wall_hist);
+        self.pair_out.clear();
+        self.touch.clear();
+    }
+
+    fn renumber_history(&mut self, r: &Renumbering) {
+        if self.pair_hist.len() == r.src.len() {
+            let h = &self.pair_hist;
+            let swap = |x: Hist<T, R, W>| (x.0.swapped(), x.1.swapped(), x.2.swapped());
+            self.pair_hist = r.src.iter().zip(&r.flip).map(|(&e, &f)| if f { swap(h[e as usize]) } else { h[e as usize] }).collect();
+        }
+        if self.wall_hist.len() == r.wall_src.len() && self.wall_touch.len() == r.wall_src.len() {
+            self.wall_hist = r.wall_src.iter().map(|&g| self.wall_hist[g as usize]).collect();
+            self.wall_touch = r.wall_src.iter().map(|&g| self.wall_touch[g as usize]).collect();
+        }
         self.pair_out.clear();
         self.touch.clear();
     }

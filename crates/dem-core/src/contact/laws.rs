@@ -334,12 +334,17 @@ pub trait Flat: Sized {
     fn put(&self, out: &mut Vec<f64>);
     /// Reads a value back from `LEN` numbers.
     fn get(src: &[f64]) -> Self;
+    /// The value seen from the other particle of the pair (p and n swapped, as when particles
+    /// are renumbered): the tangential and rolling springs (vectors built from u and
+    /// w_p - w_n, which change sign with n) change sign; the twist angle ((w_p - w_n) . n) does not.
+    fn swapped(self) -> Self;
 }
 
 impl Flat for () {
     const LEN: usize = 0;
     fn put(&self, _: &mut Vec<f64>) {}
     fn get(_: &[f64]) -> Self {}
+    fn swapped(self) -> Self {}
 }
 
 impl Flat for f64 {
@@ -350,6 +355,9 @@ impl Flat for f64 {
     fn get(src: &[f64]) -> Self {
         src[0]
     }
+    fn swapped(self) -> Self {
+        self
+    }
 }
 
 impl Flat for V3 {
@@ -359,5 +367,8 @@ impl Flat for V3 {
     }
     fn get(src: &[f64]) -> Self {
         V3::new(src[0], src[1], src[2])
+    }
+    fn swapped(self) -> Self {
+        -self
     }
 }

@@ -118,21 +118,7 @@ impl NeighborList {
             wall_start.push(wall_ids.len() as u32);
         }
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
-        let mut rev_start = vec![0u32; n + 1];
-        for &j in &nbr {
-            rev_start[j as usize + 1] += 1;
-        }
-        for j in 0..n {
-            rev_start[j + 1] += rev_start[j];
-        }
-        let mut fill = rev_start.clone();
-        let mut rev_entry = vec![0u32; nbr.len()];
-        for (k, &j) in nbr.iter().enumerate() {
-            rev_entry[fill[j as usize] as usize] = k as u32;
-            fill[j as usize] += 1;
-        }
-        self.rev_start = rev_start;
-        self.rev_entry = rev_entry;
+        (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
@@ -141,6 +127,63 @@ impl NeighborList {
             nbr: std::mem::replace(&mut self.nbr, nbr),
             wall_start: std::mem::replace(&mut self.wall_start, wall_start),
             wall_ids: std::mem::replace(&mut self.wall_ids, wall_ids),
+        }
+    }
+
+    /// Puts the list into a new numbering of the particles (`inv[old] = new`), in place: the same
+    /// pairs and wall candidates, rows sorted again, so no rebuild is needed (the positions at
+    /// the last build move with their particles). Returns where each entry came from, for the
+    /// contact history.
+    pub fn renumber(&mut self, inv: &[u32]) -> Renumbering {
+        let n = inv.len();
+        if self.start.len() != n + 1 {
+            return Renumbering::default();
+        }
+        // each pair under its smaller new index (j > i again), noting the entries whose two
+        // particles changed places
+        let mut pairs: Vec<(u32, u32, u32)> = Vec::with_capacity(self.nbr.len());
+        let mut flip = Vec::with_capacity(self.nbr.len());
+        for i in 0..n {
+            for e in self.start[i] as usize..self.start[i + 1] as usize {
+                let (a, b) = (inv[i], inv[self.nbr[e] as usize]);
+                pairs.push(if a < b { (a, b, e as u32) } else { (b, a, e as u32) });
+                flip.push(a > b);
+            }
+        }
+        pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
+        let mut walls: Vec<(u32, u32, u32)> = Vec::with_capacity(self.wall_ids.len());
+        for i in 0..n {
+            for g in self.wall_start[i] as usize..self.wall_start[i + 1] as usize {
+                walls.push((inv[i], self.wall_ids[g], g as u32));
+            }
+        }
+        walls.sort_unstable_by_key(|&(a, w, _)| (a, w));
+        let rows = |keys: &mut dyn Iterator<Item = u32>| {
+            let mut start = vec![0u32; n + 1];
+            for a in keys {
+                start[a as usize + 1] += 1;
+            }
+            for i in 0..n {
+                start[i + 1] += start[i];
+            }
+            start
+        };
+        self.start = rows(&mut pairs.iter().map(|p| p.0));
+        self.nbr = pairs.iter().map(|p| p.1).collect();
+        (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
+        self.wall_start = rows(&mut walls.iter().map(|w| w.0));
+        self.wall_ids = walls.iter().map(|w| w.1).collect();
+        if self.x_ref.len() == n {
+            let mut x_ref = vec![V3::zeros(); n];
+            for (old, &new) in inv.iter().enumerate() {
+                x_ref[new as usize] = self.x_ref[old];
+            }
+            self.x_ref = x_ref;
+        }
+        Renumbering {
+            src: pairs.iter().map(|p| p.2).collect(),
+            flip: pairs.iter().map(|p| flip[p.2 as usize]).collect(),
+            wall_src: walls.iter().map(|w| w.2).collect(),
         }
     }
 
@@ -163,6 +206,35 @@ impl NeighborList {
     pub fn wall_carry_map(&self, old: &OldList) -> Vec<u32> {
         merge_map(&self.wall_start, &self.wall_ids, &old.wall_start, &old.wall_ids)
     }
+}
+
+/// Where the entries of a renumbered list came from ([`NeighborList::renumber`]).
+#[derive(Debug, Default)]
+pub struct Renumbering {
+    /// For each pair entry, the entry it was before.
+    pub src: Vec<u32>,
+    /// For each pair entry, true if its two particles changed places (p became n).
+    pub flip: Vec<bool>,
+    /// For each wall-candidate slot, the slot it was before.
+    pub wall_src: Vec<u32>,
+}
+
+/// The entries in which each particle is the partner j, grouped by j in increasing order.
+fn reverse_index(nbr: &[u32], n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut rev_start = vec![0u32; n + 1];
+    for &j in nbr {
+        rev_start[j as usize + 1] += 1;
+    }
+    for j in 0..n {
+        rev_start[j + 1] += rev_start[j];
+    }
+    let mut fill = rev_start.clone();
+    let mut rev_entry = vec![0u32; nbr.len()];
+    for (k, &j) in nbr.iter().enumerate() {
+        rev_entry[fill[j as usize] as usize] = k as u32;
+        fill[j as usize] += 1;
+    }
+    (rev_start, rev_entry)
 }
 
 /// Maps each entry of a CSR list (sorted within rows) to the same entry of an older list, by

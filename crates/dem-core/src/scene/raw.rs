@@ -88,6 +88,7 @@ pub struct RawSimulation {
     pub max_collisions_per_step: Option<u64>,
     pub hybrid_overlap: Option<f64>,
     pub separate_overlaps: Option<bool>,
+    pub sort_every: Option<u64>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -1,0 +1,120 @@
+//! Renumbering the particles in Morton order (`simulation.sort-every`) moves every per-particle
+//! array, the neighbour list and the contact history together: the physics is unchanged beyond
+//! the round-off of summing a particle's contacts in another order, outputs stay in id order,
+//! and the bits still do not depend on the thread count.
+
+use dem_core::{Simulation, V3};
+use dem_suite::sim;
+
+/// Two frictional streams of 1500 grains each (rolling and twisting springs too) meeting head
+/// on over a floor: many lasting contacts with tangential, rolling and twisting history, and
+/// grains that change neighbours.
+fn scene(sort_every: u64) -> String {
+    format!(
+        r#"
+[simulation]
+duration = 0.004
+gravity = [0.0, 0.0, -9.81]
+seed = 5
+sort-every = {sort_every}
+
+[[material]]
+name = "a"
+density = 2500.0
+stiffness = 2000.0
+restitution = 0.5
+tangential-damping = 0.5
+friction = 0.5
+rolling-friction = 0.05
+twisting-friction = 0.05
+
+[[particles]]
+material = "a"
+radius = {{ min = 0.45e-3, max = 0.5e-3 }}
+lattice = {{ min = [0.0, 0.0, 0.0], max = [0.0147, 0.0147, 0.0085], spacing = 1.05e-3, jitter = 0.01 }}
+velocity = [0.05, 0.0, 1.0]
+
+[[particles]]
+material = "a"
+radius = {{ min = 0.45e-3, max = 0.5e-3 }}
+lattice = {{ min = [0.0003, 0.0003, 0.0086], max = [0.0149, 0.0149, 0.017], spacing = 1.05e-3, jitter = 0.01 }}
+velocity = [-0.05, 0.0, -1.0]
+
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+"#
+    )
+}
+
+fn largest_difference(a: &Simulation, b: &Simulation) -> [f64; 3] {
+    let (p, q) = (&a.particles, &b.particles);
+    let d = |x: &[V3], y: &[V3]| x.iter().zip(y).map(|(u, v)| (u - v).norm()).fold(0.0, f64::max);
+    [d(&p.pos, &q.pos), d(&p.vel, &q.vel), d(&p.omega, &q.omega)]
+}
+
+fn bits(s: &Simulation) -> Vec<u64> {
+    let p = &s.particles;
+    p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
+}
+
+/// The renumbered run stays closer to the plain one than a run whose velocities were all nudged
+/// by one unit in the last place: renumbering adds nothing but summation round-off. (A history
+/// seen from the wrong side after a swap puts it 160 rad/s off in spin by step 700; the nudge
+/// 5e-10 rad/s; the renumbering itself 3e-13.)
+#[test]
+fn renumbering_changes_nothing_but_round_off() {
+    let mut plain = sim(&scene(0));
+    let mut sorted = sim(&scene(20));
+    let mut nudged = sim(&scene(0));
+    for v in nudged.particles.vel.iter_mut() {
+        v.x = f64::from_bits(v.x.to_bits() + 1);
+    }
+    for s in [&mut plain, &mut sorted, &mut nudged] {
+        s.steps(700).unwrap();
+    }
+    let o = plain.observe();
+    assert!(o.contacts > 150, "the test needs lasting contacts ({})", o.contacts);
+    assert!(sorted.renumberings() >= 20, "renumbered {} times", sorted.renumberings());
+    assert_eq!(plain.renumberings(), 0);
+    let ids: Vec<u64> = (0..sorted.particles.len() as u64).collect();
+    assert_eq!(sorted.particles.id, ids, "a call must end with the particles in id order");
+    let (d, nudge) = (largest_difference(&plain, &sorted), largest_difference(&plain, &nudged));
+    assert!(d[2] > 0.0, "the sums were not reordered: the test does not exercise renumbering");
+    for (k, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
+        assert!(d[k] <= nudge[k], "{name}: renumbered run {:e} from the plain one, a one-ulp nudge {:e}", d[k], nudge[k]);
+    }
+}
+
+/// With renumbering (here every 20 steps) the bits still do not depend on the thread count.
+#[test]
+fn renumbered_runs_are_bit_identical_for_1_and_2_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut s = sim(&scene(20));
+            s.steps(400).unwrap();
+            assert!(s.renumberings() >= 20);
+            (bits(&s), s.observe())
+        })
+    };
+    let (a, oa) = run(1);
+    let (b, ob) = run(2);
+    assert_eq!(oa, ob, "observables differ between 1 and 2 threads");
+    assert!(a == b, "state differs between 1 and 2 threads");
+}
+
+/// A run checkpointed between two calls and restored into a new simulation continues to the
+/// same bits as the uninterrupted one: each call starts from id order and renumbers from there.
+#[test]
+fn a_renumbered_run_resumes_bit_for_bit() {
+    let s = dem_suite::scene(&scene(20));
+    let mut a = Simulation::new(&s);
+    a.steps(300).unwrap();
+    let mut b = Simulation::new(&s);
+    b.restore(&a.checkpoint(&s.source), &s.source).unwrap();
+    a.steps(300).unwrap();
+    b.steps(300).unwrap();
+    assert!(a.observe().contacts > 150);
+    assert!(bits(&a) == bits(&b), "the resumed run differs");
+}
