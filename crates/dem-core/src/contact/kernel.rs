@@ -11,8 +11,14 @@ use crate::walls::{Placed, Wall};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Particles per parallel task.
+/// Particles per block of the pair pass: a pair within a block is summed there, one reaching
+/// past it in pass 2 (the blocks fix the order of every sum, whatever the thread count).
 const CHUNK: usize = 1024;
+
+/// Particles per task of pass 2. Its sums do not depend on how it is cut, so its tasks are
+/// smaller than the pair blocks: the cost per particle varies more (wall contacts, cross-block
+/// pairs), and ten tasks of 1024 on two threads left one waiting for the other.
+const FINISH_TASK: usize = 256;
 
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
@@ -456,9 +462,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         let (out, touch) = (&self.pair_out, &self.touch);
         let (acc_f, acc_t) = (&self.acc_f, &self.acc_t);
-        let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
+        let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
         let have_ref = st.x_ref.len() == n;
-        let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
+        let wall_sizes =
+            || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
             .into_iter()
             .zip(split_chunks(st.vel, sizes()))
@@ -475,7 +482,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let (bad, v2, d2) = tasks
             .into_par_iter()
             .map(|(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
-                let c0 = ci * CHUNK;
+                let c0 = ci * FINISH_TASK;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
                 for a in 0..xs.len() {
                     let i = c0 + a;
