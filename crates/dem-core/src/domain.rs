@@ -63,6 +63,9 @@ impl Domain {
     /// Wraps a position into [min, max) on periodic axes.
     #[inline(always)]
     pub fn wrap(&self, x: &mut V3) {
+        if !self.any {
+            return;
+        }
         for k in 0..3 {
             if self.periodic[k] {
                 let t = ((x[k] - self.min[k]) * self.inv[k]).floor();
