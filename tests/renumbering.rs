@@ -10,6 +10,11 @@ use dem_suite::sim;
 /// on over a floor: many lasting contacts with tangential, rolling and twisting history, and
 /// grains that change neighbours.
 fn scene(sort_every: u64) -> String {
+    scene_with(sort_every, "")
+}
+
+/// The same with more walls.
+fn scene_with(sort_every: u64, walls: &str) -> String {
     format!(
         r#"
 [simulation]
@@ -43,6 +48,7 @@ velocity = [-0.05, 0.0, -1.0]
 [[wall]]
 type = "plane"
 orient = [0.0, 0.0, 1.0]
+{walls}
 "#
     )
 }
@@ -117,4 +123,43 @@ fn a_renumbered_run_resumes_bit_for_bit() {
     b.steps(300).unwrap();
     assert!(a.observe().contacts > 150);
     assert!(bits(&a) == bits(&b), "the resumed run differs");
+}
+
+/// Particles stuck to a wall and removed by one are renumbered with the rest: a sticking side
+/// wall (sliding upwards, carrying its stuck particles along) and a removing one give the same stuck and removed particles, and the same state to
+/// round-off, with and without renumbering.
+#[test]
+fn stuck_and_removed_particles_follow_the_renumbering() {
+    let walls = r#"
+[[wall]]
+type = "plane"
+origin = [0.0005, 0.0, 0.0]
+orient = [1.0, 0.0, 0.0]
+restitution = 0.0
+velocity = [0.0, 0.0, 0.5]
+[[wall]]
+type = "plane"
+origin = [0.0145, 0.0, 0.0]
+orient = [-1.0, 0.0, 0.0]
+restitution = -1.0
+"#;
+    let mut plain = sim(&scene_with(0, walls));
+    let mut sorted = sim(&scene_with(20, walls));
+    let mut nudged = sim(&scene_with(0, walls));
+    for v in nudged.particles.vel.iter_mut() {
+        v.x = f64::from_bits(v.x.to_bits() + 1);
+    }
+    for s in [&mut plain, &mut sorted, &mut nudged] {
+        s.steps(700).unwrap();
+    }
+    assert!(sorted.renumberings() >= 20, "renumbered {} times", sorted.renumberings());
+    let removed = plain.particles.removed.iter().filter(|&&r| r).count();
+    let stuck = plain.stuck_count();
+    assert!(removed > 10 && stuck > 10, "the test needs stuck ({stuck}) and removed ({removed}) particles");
+    assert_eq!(plain.particles.removed, sorted.particles.removed, "other particles were removed");
+    assert_eq!(stuck, sorted.stuck_count(), "other particles were stuck");
+    let (d, nudge) = (largest_difference(&plain, &sorted), largest_difference(&plain, &nudged));
+    for (k, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
+        assert!(d[k] <= nudge[k], "{name}: renumbered run {:e} from the plain one, a one-ulp nudge {:e}", d[k], nudge[k]);
+    }
 }

@@ -285,6 +285,11 @@ impl Simulation {
         self.renumberings
     }
 
+    /// Particles stuck to walls.
+    pub fn stuck_count(&self) -> usize {
+        self.stuck_list.len()
+    }
+
     /// Neighbour-list builds so far.
     pub fn neighbor_builds(&self) -> u64 {
         self.hard.as_ref().map_or(self.nl.builds, |h| h.builds())
@@ -579,8 +584,8 @@ impl Simulation {
 
     /// True when a call of `n` soft-sphere steps renumbers the particles in Morton order of their
     /// positions (and back at its end): a scene large enough to gain, with no per-particle state
-    /// outside the particle arrays and the contact history (no insertion, bonds, cohesion or
-    /// self-gravity, no sticking or removing walls).
+    /// beyond the particle arrays, the contact history and the stuck and removed particles (no
+    /// insertion, bonds, cohesion or self-gravity).
     fn may_renumber(&self, n: u64) -> bool {
         self.sort_every > 0
             && n >= SORT_MIN_STEPS
@@ -589,7 +594,6 @@ impl Simulation {
             && self.hybrid.is_none()
             && self.extra.is_none()
             && self.inserter.is_none()
-            && !self.special_walls
     }
 
     /// The particles in Morton order of their neighbour-search cells, ties by id: pairs then
@@ -630,6 +634,9 @@ impl Simulation {
         let mut inv = vec![0u32; perm.len()];
         for (new, &old) in perm.iter().enumerate() {
             inv[old as usize] = new as u32;
+        }
+        for i in self.stuck_list.iter_mut() {
+            *i = inv[*i] as usize;
         }
         let moved = self.nl.renumber(&inv);
         self.kernel.renumber_history(&moved);

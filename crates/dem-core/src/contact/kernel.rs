@@ -464,8 +464,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let (acc_f, acc_t) = (&self.acc_f, &self.acc_t);
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
         let have_ref = st.x_ref.len() == n;
-        let wall_sizes =
-            || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
+        let wall_sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
             .into_iter()
             .zip(split_chunks(st.vel, sizes()))
