@@ -333,7 +333,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             return None;
         }
         let dist = r2.sqrt();
-        let n = if dist > 0.0 { d * (1.0 / dist) } else { V3::z() }; // one division, not three
+        // 1/dist as dist / r2: the division then runs beside the root instead of after it
+        let n = if dist > 0.0 { d * (dist * (1.0 / r2)) } else { V3::z() };
         let x = rs - dist;
         Some((n, x, ctx.radius[i] - 0.5 * x, ctx.radius[j] - 0.5 * x))
     }
