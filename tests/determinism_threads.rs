@@ -110,3 +110,24 @@ fn force_modules_are_bit_identical_for_1_and_2_threads() {
     assert_eq!(oa, ob, "observables differ between 1 and 2 threads");
     assert!(a == b, "state differs between 1 and 2 threads");
 }
+
+/// The neighbour list only decides which pairs are tested, so the skin changes no bit: a run
+/// whose skin is chosen at every build for the speeds of the moment (no `skin` given) and runs
+/// with two fixed skins end in the same state, with different numbers of builds.
+#[test]
+fn state_does_not_depend_on_the_skin() {
+    let run = |skin: &str| {
+        let text = SCENE.replace("seed = 11\n", &format!("seed = 11\n{skin}\n")).replace("count = 2500", "count = 1200");
+        let mut s = sim(&text);
+        s.steps(8000).unwrap();
+        (bits(&s), s.observe(), s.neighbor_builds())
+    };
+    let (a, oa, na) = run("");
+    let (b, ob, nb) = run("skin = 0.6e-4");
+    let (c, oc, nc) = run("skin = 3.0e-4");
+    assert!(oa.contacts > 100, "the test needs many contacts ({})", oa.contacts);
+    assert!(na != nb && nb != nc, "the lists should differ: {na}, {nb} and {nc} builds");
+    assert_eq!(oa, ob);
+    assert_eq!(oa, oc);
+    assert!(a == b && a == c, "the state depends on the skin");
+}

@@ -39,6 +39,11 @@ impl Domain {
         Domain::new(V3::zeros(), V3::zeros(), [false; 3])
     }
 
+    /// True if some axis is periodic.
+    pub fn any_periodic(&self) -> bool {
+        self.any
+    }
+
     /// Period of axis k (0 when open).
     pub fn period(&self, k: usize) -> f64 {
         self.len[k]

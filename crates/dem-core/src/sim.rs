@@ -166,6 +166,11 @@ pub struct Simulation {
     pub inserter: Option<Inserter>,
     /// Steps between Morton renumberings within a call (`simulation.sort-every`; 0: never).
     sort_every: u64,
+    /// The skin is chosen at each build for the speeds of the moment
+    /// ([`NeighborList::cheapest_skin`]): soft spheres in an open box with no force modules and
+    /// no `simulation.skin` given. The list only decides which pairs are tested, so no result
+    /// depends on it.
+    auto_skin: bool,
     /// Renumberings so far (each way).
     renumberings: u64,
 }
@@ -245,6 +250,7 @@ impl Simulation {
             inserter: (!scene.inserts.is_empty()).then(|| Inserter::new(scene.inserts.clone(), scene.seed, 0.0)),
             sort_every: scene.sort_every,
             renumberings: 0,
+            auto_skin: scene.skin_auto && scene.integrator == Integrator::Soft && scene.extra.range() == 0.0 && !scene.domain.any_periodic(),
         };
         for &(i, w) in &scene.glued {
             sim.glue(i, w);
@@ -374,6 +380,9 @@ impl Simulation {
         let widen = self.nl.widen_for(reach);
         if widen || self.nl.stale(max_disp2, wall_disp, reach, self.particles.len()) {
             let t0 = Instant::now();
+            if self.auto_skin && !widen {
+                self.nl.skin = NeighborList::cheapest_skin(2.0 * self.particles.max_radius(), reach);
+            }
             let p = &self.particles;
             let old = self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
             self.kernel.carry_history(&self.nl, &old);
@@ -601,7 +610,9 @@ impl Simulation {
     /// partners are otherwise wherever the scene listed them, and a flowing bed scatters them.
     fn morton_order(&self) -> Vec<u32> {
         let p = &self.particles;
-        let h = 2.0 * p.max_radius() + self.nl.skin;
+        // a cell size fixed by the radii (not the skin, which may change): the order then
+        // depends on the positions alone
+        let h = 2.4 * p.max_radius();
         let lo = p.pos.iter().fold(V3::repeat(f64::INFINITY), |a, x| a.inf(x));
         let key = |x: &V3| {
             let c = (x - lo) / h;

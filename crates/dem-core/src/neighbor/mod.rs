@@ -81,6 +81,24 @@ impl NeighborList {
         true
     }
 
+    /// The skin that makes a soft-sphere step cheapest for particles of largest diameter `d`
+    /// that move by up to `u` per step, among 0.05 d to 1.05 d (and at least 4 u, so the list
+    /// lasts a few steps). A step pays for the listed pairs not yet touching, about
+    /// `SHELL ((1 + s/d)^3 - 1)` per particle in a dense packing (half list, rho d^3 = 1.15), and
+    /// for a build every n_b = s / (2 u) - 1 steps, `BUILD` such entries per particle each; both
+    /// constants are measured (the settle scene at 10^4 on this project's machines: a build 0.69
+    /// us per particle, an entry 0.0039 us per step).
+    pub fn cheapest_skin(d: f64, u: f64) -> f64 {
+        const SHELL: f64 = 2.4;
+        const BUILD: f64 = 180.0;
+        let cost = |sigma: f64| {
+            let n_b = if u > 0.0 { (sigma * d / (2.0 * u) - 1.0).max(1.0) } else { f64::INFINITY };
+            SHELL * ((1.0 + sigma).powi(3) - 1.0) + BUILD / n_b
+        };
+        let sigma = (0..=40).map(|k| 0.05 + 0.025 * k as f64).min_by(|a, b| cost(*a).total_cmp(&cost(*b))).unwrap_or(0.4);
+        (sigma * d).max(4.0 * u)
+    }
+
     /// True when the list may miss a contact: a particle's displacement since the last build
     /// (`max_disp2` is the largest squared one) plus the walls' (`wall_disp`) plus the reach of a
     /// contact beginning within the step (`reach`) exceeds skin/2; or the list was never built.

@@ -752,6 +752,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         seed,
         inserts,
         skin,
+        skin_auto: s.skin.is_none(),
         sort_every: s.sort_every.unwrap_or(1000),
         overflow,
         damping_velocity,
