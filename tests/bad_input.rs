@@ -94,6 +94,12 @@ fn unknown_material_suggests_the_defined_one() {
 }
 
 #[test]
+fn negative_count_says_a_whole_number() {
+    let text = GOOD.replace("duration = 0.001", "duration = 0.001\nsort-every = -5");
+    rejects("count", &text, &["expected a whole number >= 0", "count.toml:4:14", "sort-every = -5"]);
+}
+
+#[test]
 fn wrong_type() {
     let text = GOOD.replace("density = 2500.0", "density = \"heavy\"");
     rejects("type", &text, &["invalid type", "type.toml:7:11"]);

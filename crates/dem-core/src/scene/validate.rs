@@ -48,7 +48,14 @@ impl Ctx<'_> {
 
 /// Turns a serde/TOML error into a [`SceneError`], recognising unknown keys.
 fn from_toml_error(e: toml::de::Error, text: &str) -> SceneError {
-    let msg = e.message().to_string();
+    // serde names Rust types: say what to write instead
+    let msg = e
+        .message()
+        .replace("expected u64", "expected a whole number >= 0")
+        .replace("expected usize", "expected a whole number >= 0")
+        .replace("expected u32", "expected a whole number >= 0")
+        .replace("expected f64", "expected a number")
+        .replace("expected i64", "expected a whole number");
     let span = e.span();
     if let Some(rest) = msg.strip_prefix("unknown field `") {
         let key = rest.split('`').next().unwrap_or("").to_string();
