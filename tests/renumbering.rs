@@ -109,19 +109,37 @@ fn renumbered_runs_are_bit_identical_for_1_and_2_threads() {
     assert!(a == b, "state differs between 1 and 2 threads");
 }
 
-/// A run checkpointed between two calls and restored into a new simulation continues to the
-/// same bits as the uninterrupted one: each call starts from id order and renumbers from there.
+/// The numbering of each step depends on the step count alone: the run cut into uneven calls
+/// (as the Python module cuts it, by elapsed time) ends with the same bits as one call, and so
+/// does a run checkpointed between renumberings and restored into a new simulation.
 #[test]
-fn a_renumbered_run_resumes_bit_for_bit() {
+fn a_renumbered_run_does_not_depend_on_its_cuts_and_resumes_bit_for_bit() {
     let s = dem_suite::scene(&scene(20));
+    let mut whole = Simulation::new(&s);
+    // cuts a few steps past renumberings, most while many contacts carry history
+    let cuts = [1, 7, 33, 100, 259, 613, 3, 187, 297];
+    let total: u64 = cuts.iter().sum();
+    whole.steps(total).unwrap();
+    let mut cut = Simulation::new(&s);
+    for n in cuts {
+        cut.steps(n).unwrap();
+    }
+    assert!(whole.observe().contacts > 150);
+    let plain = {
+        let mut p = sim(&scene(0));
+        p.steps(total).unwrap();
+        p
+    };
+    assert!(bits(&whole) != bits(&plain), "the renumbering changed no sum: the test cannot see the numbering");
+    assert!(bits(&whole) == bits(&cut), "the run cut into calls differs");
     let mut a = Simulation::new(&s);
-    a.steps(300).unwrap();
+    a.steps(1010).unwrap(); // 10 steps past a renumbering, many contacts
     let mut b = Simulation::new(&s);
     b.restore(&a.checkpoint(&s.source), &s.source).unwrap();
-    a.steps(300).unwrap();
-    b.steps(300).unwrap();
-    assert!(a.observe().contacts > 150);
+    a.steps(total - 1010).unwrap();
+    b.steps(total - 1010).unwrap();
     assert!(bits(&a) == bits(&b), "the resumed run differs");
+    assert!(bits(&a) == bits(&whole));
 }
 
 /// Particles stuck to a wall and removed by one are renumbered with the rest: a sticking side

@@ -142,6 +142,15 @@ impl Simulation {
             }
             None => e.flag(false),
         }
+        // the numbering of the last renumbering (an optional trailing field: checkpoints
+        // written before it existed end here)
+        if let Some(order) = &self.order {
+            e.flag(true);
+            e.u64(order.len() as u64);
+            for &k in order {
+                e.u64(k as u64);
+            }
+        }
         let mut out = MAGIC.to_vec();
         out.extend_from_slice(&e.0);
         out.extend_from_slice(&fnv1a(&e.0).to_le_bytes());
@@ -212,9 +221,20 @@ impl Simulation {
             (false, None) => {}
             _ => return Err("the checkpoint and the scene disagree about bonds".into()),
         }
+        let mut order = None;
+        if d.at < body.len() && d.flag()? {
+            let k = d.count(8)?;
+            let v: Vec<u32> = (0..k).map(|_| d.u64().map(|x| x as u32)).collect::<Result<_, _>>()?;
+            let mut seen = vec![false; n];
+            if k != n || v.iter().any(|&x| (x as usize) >= n || std::mem::replace(&mut seen[x as usize], true)) {
+                return Err("the checkpoint's particle order is not a permutation of its particles".into());
+            }
+            order = Some(v);
+        }
         if d.at != body.len() {
             return Err("the checkpoint has trailing data".into());
         }
+        self.order = order;
         self.step_count = step;
         self.time = time;
         if let Some(ins) = self.inserter.as_mut() {

@@ -173,11 +173,12 @@ pub struct Simulation {
     auto_skin: bool,
     /// Renumberings so far (each way).
     renumberings: u64,
+    /// The particles' order at the last renumbering into Morton order (at a step that is a
+    /// multiple of `sort_every`): slot k held particle `order[k]`. Each call of `steps` starts
+    /// by putting them back in it, so the numbering of every step, and with it every bit, does
+    /// not depend on how a run is cut into calls. Kept in checkpoints.
+    pub(crate) order: Option<Vec<u32>>,
 }
-
-/// Fewest steps in a call of [`Simulation::steps`] for the particles to be renumbered in it (a
-/// call renumbers twice, into Morton order and back, each about the cost of a neighbour build).
-const SORT_MIN_STEPS: u64 = 100;
 
 /// Fewest particles for renumbering: below two force blocks every pair is summed within one
 /// block and the state fits in cache anyway.
@@ -250,6 +251,7 @@ impl Simulation {
             inserter: (!scene.inserts.is_empty()).then(|| Inserter::new(scene.inserts.clone(), scene.seed, 0.0)),
             sort_every: scene.sort_every,
             renumberings: 0,
+            order: None,
             auto_skin: scene.skin_auto && scene.integrator == Integrator::Soft && scene.extra.range() == 0.0 && !scene.domain.any_periodic(),
         };
         for &(i, w) in &scene.glued {
@@ -504,13 +506,12 @@ impl Simulation {
     /// opening half kick and drift of the next run in one pass (the same arithmetic as separate
     /// passes); on return the state is at a full step, with the particles in id order.
     ///
-    /// A soft-sphere call of at least 100 steps on a plain scene of at least 2048 particles
-    /// renumbers them in Morton order at its start and every `sort-every` steps, and back at its
-    /// end ([`Self::renumber`]). That changes the order of the sums over a particle's contacts,
-    /// so the same run cut into other calls agrees to round-off, not to the bit; the same calls
-    /// (as `dem-cli run` makes at frames and checkpoints, resumed or not) agree to the bit on any
-    /// number of threads. Smaller scenes and shorter calls are never renumbered, and agree to
-    /// the bit however the run is cut.
+    /// On a soft-sphere scene of at least 2048 particles (no insertion or force modules) the
+    /// particles are renumbered in Morton order at every step that is a multiple of
+    /// `sort-every`; a call starts in the numbering of the last such step and ends back in id
+    /// order ([`Self::renumber`]; two renumberings per call, each about a neighbour build's
+    /// cost). The numbering of a step thus depends on the step count alone: the result does not
+    /// depend on how a run is cut into calls, nor on the thread count.
     pub fn steps(&mut self, n: u64) -> Result<(), StepError> {
         if n == 0 {
             return Ok(());
@@ -579,9 +580,14 @@ impl Simulation {
             return res;
         }
         self.initial_forces();
-        let sort = self.may_renumber(n);
+        let sort = self.may_renumber();
         if sort {
-            self.renumber(&self.morton_order());
+            // the numbering of the last renumbering (slot k holds particle order[k])
+            if let Some(order) = self.order.clone() {
+                if order.len() == self.particles.len() {
+                    self.renumber(&order);
+                }
+            }
         }
         let res = self.soft_steps(n, sort);
         if sort {
@@ -595,9 +601,8 @@ impl Simulation {
     /// positions (and back at its end): a scene large enough to gain, with no per-particle state
     /// beyond the particle arrays, the contact history and the stuck and removed particles (no
     /// insertion, bonds, cohesion or self-gravity).
-    fn may_renumber(&self, n: u64) -> bool {
+    fn may_renumber(&self) -> bool {
         self.sort_every > 0
-            && n >= SORT_MIN_STEPS
             && self.particles.len() >= SORT_MIN_PARTICLES
             && self.hard.is_none()
             && self.hybrid.is_none()
@@ -689,8 +694,9 @@ impl Simulation {
         for k in 0..n {
             self.v_max = v_max;
             self.time = (self.step_count + 1) as f64 * self.dt;
-            if sort && k > 0 && k % self.sort_every == 0 {
+            if sort && self.step_count % self.sort_every == 0 {
                 self.renumber(&self.morton_order());
+                self.order = Some(self.particles.id.iter().map(|&id| id as u32).collect());
             }
             self.update_neighbors(disp2); // rebuilds only past skin/2
             if let Some(pair) = self.pair_pass(true) {
