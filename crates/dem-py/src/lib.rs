@@ -177,17 +177,18 @@ impl Simulation {
         Ok(self.engine.as_mut().expect("engine"))
     }
 
-    /// Runs k steps without the GIL, then checks for Ctrl-C; returns the next chunk size (about
-    /// 0.1 s of stepping, so an interrupt is seen promptly).
+    /// Runs k steps without the GIL, then checks for Ctrl-C; returns the next chunk size (0.2 to
+    /// 0.8 s of stepping: an interrupt is seen within a second, and the two renumberings a call
+    /// costs a large scene stay a small part of it).
     fn advance(&mut self, py: Python<'_>, k: u64) -> PyResult<u64> {
         let e = self.engine()?;
         let t0 = Instant::now();
         py.detach(|| e.steps(k).and_then(|_| e.check_overlaps())).map_err(|x| SimulationError::new_err(x.to_string()))?;
         py.check_signals()?;
         let took = t0.elapsed().as_secs_f64();
-        Ok(if took < 0.05 {
+        Ok(if took < 0.2 {
             (k * 2).min(1 << 20)
-        } else if took > 0.2 {
+        } else if took > 0.8 {
             (k / 2).max(1)
         } else {
             k
