@@ -55,8 +55,10 @@ def frames(h5):
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
     scene = small_settle(d)
+    t0 = time.perf_counter()
     subprocess.run([str(CLI), "run", str(scene), "--out", str(d / "out"), "--quiet"], check=True)
-    return scene, frames(d / "out" / "small.h5")
+    # the signals below fall at fractions of this run's length, whatever the machine's speed
+    return scene, frames(d / "out" / "small.h5"), time.perf_counter() - t0
 
 
 def same(a, b):
@@ -67,10 +69,10 @@ def same(a, b):
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_sigkill_then_resume_is_bit_identical(reference, tmp_path, seed):
-    scene, ref = reference
+    scene, ref, length = reference
     out = tmp_path / "out"
     p = subprocess.Popen([str(CLI), "run", str(scene), "--out", str(out), "--quiet"])
-    time.sleep(random.Random(seed).uniform(0.3, 1.5))
+    time.sleep(random.Random(seed).uniform(0.1, 0.9) * length)
     p.kill()
     p.wait()
     h5, ckpt = out / "small.h5", out / "small.ckpt"
@@ -93,10 +95,10 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path, seed):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_sigterm_and_sigint_stop_at_a_frame_with_a_checkpoint(reference, tmp_path, sig):
-    scene, ref = reference
+    scene, ref, length = reference
     out = tmp_path / "out"
     p = subprocess.Popen([str(CLI), "run", str(scene), "--out", str(out), "--quiet"], stderr=subprocess.PIPE, text=True)
-    time.sleep(0.6)
+    time.sleep(0.5 * length)
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)
     if p.returncode == 0:
