@@ -1,7 +1,7 @@
 //! The same scene and seed give bit-identical results with 1 thread and with 2: pair forces are
 //! summed per particle in a fixed order, reductions are order-independent (max) or sequential.
 
-use dem_suite::{cli, scratch, sim};
+use dem_suite::{bits, cli, scratch, sim};
 
 const SCENE: &str = r#"
 [simulation]
@@ -45,11 +45,6 @@ type = "plane"
 origin = [0.02, 0.0, 0.0]
 orient = [-1.0, 0.0, 0.0]
 "#;
-
-fn bits(s: &dem_core::Simulation) -> Vec<u64> {
-    let p = &s.particles;
-    p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
-}
 
 #[test]
 fn state_is_bit_identical_for_1_and_2_threads() {

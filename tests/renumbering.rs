@@ -4,7 +4,7 @@
 //! and the bits still do not depend on the thread count.
 
 use dem_core::{Simulation, V3};
-use dem_suite::sim;
+use dem_suite::{bits, sim};
 
 /// Two frictional streams of 1500 grains each (rolling and twisting springs too) meeting head
 /// on over a floor: many lasting contacts with tangential, rolling and twisting history, and
@@ -57,11 +57,6 @@ fn largest_difference(a: &Simulation, b: &Simulation) -> [f64; 3] {
     let (p, q) = (&a.particles, &b.particles);
     let d = |x: &[V3], y: &[V3]| x.iter().zip(y).map(|(u, v)| (u - v).norm()).fold(0.0, f64::max);
     [d(&p.pos, &q.pos), d(&p.vel, &q.vel), d(&p.omega, &q.omega)]
-}
-
-fn bits(s: &Simulation) -> Vec<u64> {
-    let p = &s.particles;
-    p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
 }
 
 /// The renumbered run stays closer to the plain one than a run whose velocities were all nudged

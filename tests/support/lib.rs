@@ -12,6 +12,12 @@ pub fn sim(text: &str) -> Simulation {
     Simulation::new(&scene(text))
 }
 
+/// The bits of every position, velocity and angular velocity, for bit-for-bit comparisons.
+pub fn bits(s: &Simulation) -> Vec<u64> {
+    let p = &s.particles;
+    p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
+}
+
 /// Formats a vector for TOML.
 pub fn v(x: V3) -> String {
     format!("[{:e}, {:e}, {:e}]", x[0], x[1], x[2])

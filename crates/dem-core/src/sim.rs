@@ -597,10 +597,11 @@ impl Simulation {
         res
     }
 
-    /// True when a call of `n` soft-sphere steps renumbers the particles in Morton order of their
-    /// positions (and back at its end): a scene large enough to gain, with no per-particle state
-    /// beyond the particle arrays, the contact history and the stuck and removed particles (no
-    /// insertion, bonds, cohesion or self-gravity).
+    /// True when soft-sphere steps renumber the particles in Morton order of their positions: a
+    /// scene large enough to gain, with no per-particle state beyond the particle arrays, the
+    /// contact history and the stuck and removed particles (no insertion, bonds, cohesion or
+    /// self-gravity). An array added to the particles or the simulation must be added to
+    /// [`Self::renumber`] too.
     fn may_renumber(&self) -> bool {
         self.sort_every > 0
             && self.particles.len() >= SORT_MIN_PARTICLES
@@ -676,8 +677,8 @@ impl Simulation {
         self.times.neighbor += t0.elapsed().as_secs_f64();
     }
 
-    /// `n` soft-sphere steps; with `sort`, the particles are renumbered in Morton order every
-    /// `sort_every` steps of the call.
+    /// `n` soft-sphere steps; with `sort`, the particles are renumbered in Morton order at every
+    /// step that is a multiple of `sort_every`.
     fn soft_steps(&mut self, n: u64, sort: bool) -> Result<(), StepError> {
         let t0 = Instant::now();
         let (mut v_max, mut disp2) = ss::kick_drift(
