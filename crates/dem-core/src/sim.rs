@@ -3,6 +3,7 @@
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::diag::StageTimes;
 use crate::domain::Domain;
+use crate::forces::self_gravity::morton;
 use crate::forces::{Extra, ExtraCtx};
 use crate::hard::hybrid::Hybrid;
 use crate::hard::{HardCounts, HardState, World};
@@ -164,7 +165,8 @@ pub struct Simulation {
     pub extra: Option<Box<Extra>>,
     /// Particle insertion (`None` without `[[insert]]` blocks).
     pub inserter: Option<Inserter>,
-    /// Steps between Morton renumberings within a call (`simulation.sort-every`; 0: never).
+    /// Renumber in Morton order at steps that are multiples of this (`simulation.sort-every`; 0:
+    /// never).
     sort_every: u64,
     /// The skin is chosen at each build for the speeds of the moment
     /// ([`NeighborList::cheapest_skin`]): soft spheres in an open box with no force modules and
@@ -183,19 +185,6 @@ pub struct Simulation {
 /// Fewest particles for renumbering: below two force blocks every pair is summed within one
 /// block and the state fits in cache anyway.
 const SORT_MIN_PARTICLES: usize = 2048;
-
-/// Morton (Z-order) key of a cell: the bits of its three 21-bit coordinates interleaved.
-fn morton(c: [u64; 3]) -> u64 {
-    let spread = |v: u64| -> u64 {
-        let mut x = v & 0x1f_ffff;
-        x = (x | x << 32) & 0x1f_0000_0000_ffff;
-        x = (x | x << 16) & 0x1f_0000_ff00_00ff;
-        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
-        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
-        (x | x << 2) & 0x1249_2492_4924_9249
-    };
-    spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2
-}
 
 /// Reorders `v` so that slot k holds what slot `perm[k]` held, in its own allocation: the
 /// particle arrays are never reallocated once a scene is built (the Python module's live views
@@ -581,8 +570,9 @@ impl Simulation {
         }
         self.initial_forces();
         let sort = self.may_renumber();
-        if sort {
-            // the numbering of the last renumbering (slot k holds particle order[k])
+        // the numbering of the last renumbering (slot k holds particle order[k]), unless the
+        // call's first step renumbers anew
+        if sort && self.step_count % self.sort_every != 0 {
             if let Some(order) = self.order.clone() {
                 if order.len() == self.particles.len() {
                     self.renumber(&order);
@@ -622,7 +612,7 @@ impl Simulation {
         let lo = p.pos.iter().fold(V3::repeat(f64::INFINITY), |a, x| a.inf(x));
         let key = |x: &V3| {
             let c = (x - lo) / h;
-            morton([c[0] as u64, c[1] as u64, c[2] as u64])
+            morton(c[0] as u64, c[1] as u64, c[2] as u64)
         };
         let keys: Vec<(u64, u64)> = p.pos.iter().zip(&p.id).map(|(x, &id)| (key(x), id)).collect();
         let mut perm: Vec<u32> = (0..p.len() as u32).collect();

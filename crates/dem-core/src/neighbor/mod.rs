@@ -159,16 +159,14 @@ impl NeighborList {
         }
         // each pair under its smaller new index (j > i again), noting the entries whose two
         // particles changed places
-        let mut pairs: Vec<(u32, u32, u32)> = Vec::with_capacity(self.nbr.len());
-        let mut flip = Vec::with_capacity(self.nbr.len());
+        let mut pairs: Vec<(u32, u32, u32, bool)> = Vec::with_capacity(self.nbr.len());
         for i in 0..n {
             for e in self.start[i] as usize..self.start[i + 1] as usize {
                 let (a, b) = (inv[i], inv[self.nbr[e] as usize]);
-                pairs.push(if a < b { (a, b, e as u32) } else { (b, a, e as u32) });
-                flip.push(a > b);
+                pairs.push((a.min(b), a.max(b), e as u32, a > b));
             }
         }
-        pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
+        pairs.sort_unstable_by_key(|&(a, b, ..)| (a, b));
         let mut walls: Vec<(u32, u32, u32)> = Vec::with_capacity(self.wall_ids.len());
         for i in 0..n {
             for g in self.wall_start[i] as usize..self.wall_start[i + 1] as usize {
@@ -200,7 +198,7 @@ impl NeighborList {
         }
         Renumbering {
             src: pairs.iter().map(|p| p.2).collect(),
-            flip: pairs.iter().map(|p| flip[p.2 as usize]).collect(),
+            flip: pairs.iter().map(|p| p.3).collect(),
             wall_src: walls.iter().map(|w| w.2).collect(),
         }
     }
