@@ -72,7 +72,7 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path, seed):
     scene, ref, length = reference
     out = tmp_path / "out"
     p = subprocess.Popen([str(CLI), "run", str(scene), "--out", str(out), "--quiet"])
-    time.sleep(random.Random(seed).uniform(0.1, 0.9) * length)
+    time.sleep(random.Random(seed).uniform(0.05, 0.6) * length)  # the first run is the slowest: stay well inside
     p.kill()
     p.wait()
     h5, ckpt = out / "small.h5", out / "small.ckpt"
