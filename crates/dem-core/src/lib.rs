@@ -25,6 +25,7 @@ pub mod rng;
 pub mod scene;
 mod sim;
 pub mod state;
+pub mod team;
 pub mod walls;
 
 pub use diag::{EnergyGuard, Observables};

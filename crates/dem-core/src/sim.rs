@@ -157,6 +157,8 @@ pub struct Simulation {
     pub(crate) stuck_list: Vec<usize>,
     /// Worker pool for callers outside any rayon pool (tests, Python), built on first use.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// The threads of the step's two passes, as many as the pool's ([`crate::team`]).
+    team: crate::team::Team,
     /// The hard-sphere integrator's state (`None` for soft-sphere and hybrid runs).
     hard: Option<Box<HardState>>,
     /// The hybrid integrator's event-driven drift (`None` unless `integrator = "hybrid"`).
@@ -230,6 +232,7 @@ impl Simulation {
             stuck: vec![None; n],
             stuck_list: vec![],
             pool: None,
+            team: crate::team::Team::new(1),
             hard: (scene.integrator == Integrator::Hard).then(|| Box::new(HardState::new(scene.hard, scene.skin, n))),
             hybrid: (scene.integrator == Integrator::Hybrid).then(|| {
                 let mut h = HardState::new(scene.hard, scene.skin, n);
@@ -386,6 +389,7 @@ impl Simulation {
     fn pair_pass(&mut self, stretch: bool) -> Option<(u32, u32)> {
         let p = &self.particles;
         let ctx = ForceCtx {
+            team: &self.team,
             pos: &p.pos,
             vel: &self.vel_pred,
             omega: &self.omega_pred,
@@ -456,6 +460,7 @@ impl Simulation {
     fn finish_pass(&mut self, mode: Finish) -> FinishOut {
         let p = &mut self.particles;
         let c = FinishCtx {
+            team: &self.team,
             radius: &p.radius,
             mass: &p.mass,
             inertia: &p.inertia,
@@ -534,6 +539,10 @@ impl Simulation {
 
     /// `n` steps, cut at the insertion batches (each runs at the start of the step at its time).
     fn steps_on_pool(&mut self, n: u64) -> Result<(), StepError> {
+        let threads = rayon::current_num_threads();
+        if self.team.size() != threads {
+            self.team = crate::team::Team::new(threads);
+        }
         let mut left = n;
         while left > 0 {
             let k = match self.inserter.as_mut() {
@@ -1015,6 +1024,7 @@ impl Simulation {
     fn contacts_with(&self, nl: &NeighborList) -> Vec<ContactRecord> {
         let p = &self.particles;
         let ctx = ForceCtx {
+            team: &self.team,
             pos: &p.pos,
             vel: &p.vel,
             omega: &p.omega,

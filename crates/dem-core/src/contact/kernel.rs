@@ -7,8 +7,8 @@ use crate::hard::hybrid::Hybrid;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList, Renumbering};
 use crate::state::V3;
+use crate::team::Team;
 use crate::walls::{Placed, Wall};
-use rayon::prelude::*;
 use std::time::Instant;
 
 /// Particles per block of the pair pass: a pair within a block is summed there, one reaching
@@ -22,6 +22,8 @@ const FINISH_TASK: usize = 256;
 
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
+    /// The threads that share the pass out.
+    pub team: &'a Team,
     /// Positions at the force time.
     pub pos: &'a [V3],
     /// Velocities used by the dashpots and springs (the predicted full-step velocities).
@@ -67,6 +69,8 @@ pub enum Finish {
 
 /// Read-only inputs of pass 2.
 pub struct FinishCtx<'a> {
+    /// The threads that share the pass out.
+    pub team: &'a Team,
     /// Radii.
     pub radius: &'a [f64],
     /// Masses.
@@ -403,7 +407,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let k = self.laws;
-        let deep = tasks.into_par_iter().map(|(c, ((((h, o), t), af), at))| {
+        let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| {
             let c0 = c * CHUNK;
             let c1 = (c0 + CHUNK).min(n);
             let base = nl.start[c0] as usize;
@@ -442,13 +446,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             }
             deep
         });
-        let deep = deep.reduce(
-            || None,
-            |a, b| match (a, b) {
-                (Some(x), Some(y)) => Some(x.min(y)),
-                (x, y) => x.or(y),
-            },
-        );
+        let deep = deep.into_iter().flatten().min();
         times.pairs += t0.elapsed().as_secs_f64();
         deep
     }
@@ -479,9 +477,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let h = 0.5 * c.dt;
-        let (bad, v2, d2) = tasks
-            .into_par_iter()
-            .map(|(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
+        let (bad, v2, d2) = c
+            .team
+            .map(tasks, |(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
                 let c0 = ci * FINISH_TASK;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
                 for a in 0..xs.len() {
@@ -559,7 +557,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 }
                 (bad, v2, d2)
             })
-            .reduce(|| (usize::MAX, 0.0, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.max(b.2)));
+            .into_iter()
+            .fold((usize::MAX, 0.0f64, 0.0f64), |a, b| (a.0.min(b.0), a.1.max(b.1), a.2.max(b.2)));
         times.particles += t1.elapsed().as_secs_f64();
         FinishOut { bad: (bad != usize::MAX).then_some(bad), v_max: v2.sqrt(), max_disp2: d2 }
     }
