@@ -171,7 +171,7 @@ fn helper(s: &Shared, me: usize) {
         while s.generation.load(Ordering::Acquire) == seen && !s.quit.load(Ordering::Relaxed) {
             std::hint::spin_loop();
             k += 1;
-            if k % 256 == 0 && t0.elapsed() > SPIN {
+            if k.is_multiple_of(256) && t0.elapsed() > SPIN {
                 let mut g = s.lock.lock().unwrap_or_else(|e| e.into_inner());
                 s.sleepers.fetch_add(1, Ordering::SeqCst);
                 while s.generation.load(Ordering::SeqCst) == seen && !s.quit.load(Ordering::SeqCst) {
