@@ -387,7 +387,7 @@ impl Simulation {
     /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
     /// `stretch` false evaluates without advancing the springs (the initial evaluation).
     fn pair_pass(&mut self, stretch: bool) -> Option<(u32, u32)> {
-        let p = &self.particles;
+        let p = &mut self.particles;
         let ctx = ForceCtx {
             team: &self.team,
             pos: &p.pos,
@@ -405,7 +405,7 @@ impl Simulation {
             t: self.time,
             v_max: self.v_max,
         };
-        self.kernel.pairs(&ctx, &mut self.times)
+        self.kernel.pairs(&ctx, (&mut p.force, &mut p.torque), &mut self.times)
     }
 
     /// The error for a pair found overlapping beyond [`OVERLAP_LIMIT`] during the step.

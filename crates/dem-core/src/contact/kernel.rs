@@ -169,7 +169,9 @@ pub trait StepKernel: Send + Sync {
     /// Pass 1: every pair contact force, into the kernel's pair buffers.
     /// Returns the first pair (lowest i, then j) overlapping by more than
     /// [`crate::OVERLAP_LIMIT`] of its smaller radius, if any: the step is unstable.
-    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) -> Option<(u32, u32)>;
+    ///
+    /// Each block's sums go into `sums` (force, torque), which pass 2 completes.
+    fn pairs(&mut self, ctx: &ForceCtx, sums: (&mut [V3], &mut [V3]), times: &mut StageTimes) -> Option<(u32, u32)>;
     /// Pass 2, per particle: wall contacts, gravity and the pair sums in a fixed order into
     /// `force` and `torque`, then the integrator's kicks and drift as `mode` says.
     fn finish(&mut self, ctx: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut;
@@ -251,8 +253,6 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
-    acc_f: Vec<V3>,
-    acc_t: Vec<V3>,
 }
 
 /// One particle as a wall contact sees it.
@@ -380,7 +380,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
 }
 
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
-    fn pairs(&mut self, ctx: &ForceCtx, times: &mut StageTimes) -> Option<(u32, u32)> {
+    fn pairs(&mut self, ctx: &ForceCtx, sums: (&mut [V3], &mut [V3]), times: &mut StageTimes) -> Option<(u32, u32)> {
         let t0 = Instant::now();
         let n = ctx.pos.len();
         let nl = ctx.nl;
@@ -389,11 +389,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.pair_out.resize(m, PairOut::default());
         self.touch.resize(m, false);
 
-        self.acc_f.resize(n, V3::zeros());
-        self.acc_t.resize(n, V3::zeros());
 
         // Pass 1, over pairs: each task owns the entries of a fixed block of CHUNK particles. A
-        // pair inside the block adds its force to both particles' block accumulators at once; a
+        // pair inside the block adds its force to both particles' block sums at once (kept in the
+        // particles' force and torque, which pass 2 completes: no array of its own to stream); a
         // pair reaching past the block leaves a record for pass 2. The blocks do not depend on
         // the thread count, so neither does the order of any sum.
         let entry_sizes = (0..n).step_by(CHUNK).map(|c0| (nl.start[(c0 + CHUNK).min(n)] - nl.start[c0]) as usize);
@@ -402,8 +401,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .into_iter()
             .zip(split_chunks(&mut self.pair_out, entry_sizes.clone()))
             .zip(split_chunks(&mut self.touch, entry_sizes))
-            .zip(split_chunks(&mut self.acc_f, sizes()))
-            .zip(split_chunks(&mut self.acc_t, sizes()))
+            .zip(split_chunks(&mut sums.0[..n], sizes()))
+            .zip(split_chunks(&mut sums.1[..n], sizes()))
             .enumerate()
             .collect();
         let k = self.laws;
@@ -460,7 +459,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.wall_touch.resize(nl.wall_ids.len(), false);
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         let (out, touch) = (&self.pair_out, &self.touch);
-        let (acc_f, acc_t) = (&self.acc_f, &self.acc_t);
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
         let have_ref = st.x_ref.len() == n;
         let wall_sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
@@ -517,9 +515,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             ti += out[e].tj;
                         }
                     }
-                    // pairs within the block, and this particle's own pairs
-                    fi += acc_f[i];
-                    ti += acc_t[i];
+                    // pairs within the block, and this particle's own pairs (pass 1's block sums)
+                    fi += fs[a];
+                    ti += ts[a];
                     if let Some((ef, et)) = c.extra {
                         fi += ef[i];
                         ti += et[i];
@@ -700,8 +698,6 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             touch: vec![],
             wall_hist: vec![],
             wall_touch: vec![],
-            acc_f: vec![],
-            acc_t: vec![],
         })
     }
     macro_rules! pick {
