@@ -35,6 +35,18 @@ fn elastic_pile_conserves_energy() {
 
 #[test]
 fn cluster_collision_conserves_momentum() {
+    cluster_collision([0.01, 0.006, 0.006], 40);
+}
+
+/// The same with 2,592 particles: pairs then reach across the pair pass's blocks of 1024 (their
+/// forces are summed by the particle pass) and the particles are renumbered in Morton order.
+#[test]
+fn large_cluster_collision_conserves_momentum() {
+    cluster_collision([0.02, 0.012, 0.012], 40);
+}
+
+/// Two lattice clusters of the given size (m) meet head on; `rounds` x 500 steps.
+fn cluster_collision(size: [f64; 3], rounds: usize) {
     let mut text = format!(
         "[simulation]\ndt = \"auto\"\nduration = 1.0\nseed = 5\n\n{}\n",
         material(
@@ -42,12 +54,15 @@ fn cluster_collision_conserves_momentum() {
             "stiffness = 1.0e4\nrestitution = 0.4\nfriction = 0.6\nrolling-friction = 0.1\ntwisting-friction = 0.1\ntangential-damping = 0.3"
         )
     );
-    for (lo, vx) in [(0.0, 0.4), (0.0102, -0.3)] {
+    let gap = 0.0002;
+    for (lo, vx) in [(0.0, 0.4), (size[0] + gap, -0.3)] {
         text += &format!(
             "[[particles]]\nmaterial = \"m\"\nradius = {{ min = 0.5e-3, max = 0.6e-3 }}\n\
-             lattice = {{ min = [{lo}, 0.0, 0.0], max = [{}, 0.006, 0.006], spacing = 1.21e-3 }}\n\
+             lattice = {{ min = [{lo}, 0.0, 0.0], max = [{}, {}, {}], spacing = 1.21e-3 }}\n\
              velocity = [{vx}, 0.05, 0.0]\n",
-            lo + 0.01
+            lo + size[0],
+            size[1],
+            size[2]
         );
     }
     let mut s = sim(&text);
@@ -62,7 +77,7 @@ fn cluster_collision_conserves_momentum() {
         .map(|i| s.particles.mass[i] * s.particles.pos[i].norm() * s.particles.vel[i].norm() + s.particles.inertia[i] * s.particles.omega[i].norm())
         .sum::<f64>();
     let mut max_contacts = 0;
-    for _ in 0..40 {
+    for _ in 0..rounds {
         s.steps(500).unwrap();
         max_contacts = max_contacts.max(s.observe().contacts);
     }

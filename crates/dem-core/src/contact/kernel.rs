@@ -11,9 +11,8 @@ use crate::team::Team;
 use crate::walls::{Placed, Wall};
 use std::time::Instant;
 
-/// Particles per block of the pair pass: a pair within a block is summed there, one reaching
-/// past it in pass 2 (the blocks fix the order of every sum, whatever the thread count).
-const CHUNK: usize = 1024;
+/// Particles per block of the pair pass ([`crate::neighbor::PAIR_BLOCK`]).
+const CHUNK: usize = crate::neighbor::PAIR_BLOCK;
 
 /// Particles per task of pass 2. Its sums do not depend on how it is cut, so its tasks are
 /// smaller than the pair blocks: the cost per particle varies more (wall contacts, cross-block
@@ -503,13 +502,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             None => {}
                         }
                     }
-                    // pairs with partners in earlier blocks (their entries come first, in order)
-                    let block_start = nl.start[i - i % CHUNK] as usize;
-                    for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
-                        let e = nl.rev_entry[r] as usize;
-                        if e >= block_start {
-                            break;
-                        }
+                    // pairs with partners in earlier blocks, in entry order
+                    for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
+                        let e = e as usize;
                         if touch[e] {
                             fi -= out[e].f;
                             ti += out[e].tj;

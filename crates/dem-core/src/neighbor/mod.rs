@@ -29,6 +29,12 @@ pub struct NeighborList {
     pub rev_start: Vec<u32>,
     /// Entry indices, grouped by partner, in increasing order.
     pub rev_entry: Vec<u32>,
+    /// The entries whose partner j lies in a later pair block ([`PAIR_BLOCK`]) than their
+    /// particle i: `cross_entry[cross_start[j]..cross_start[j + 1]]`, in increasing order (the
+    /// pair pass sums the others within their block; the particle pass adds these).
+    pub cross_start: Vec<u32>,
+    /// Entry indices, grouped by partner, in increasing order.
+    pub cross_entry: Vec<u32>,
     /// Wall candidates of particle i: `wall_ids[wall_start[i]..wall_start[i + 1]]`, the walls
     /// whose surface was within s_i + skin at the last build (increasing wall index).
     pub wall_start: Vec<u32>,
@@ -137,6 +143,7 @@ impl NeighborList {
         }
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
+        (self.cross_start, self.cross_entry) = cross_index(&start, &nbr, n);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
@@ -187,6 +194,7 @@ impl NeighborList {
         self.start = rows(&mut pairs.iter().map(|p| p.0));
         self.nbr = pairs.iter().map(|p| p.1).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
+        (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.nbr, n);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
         if self.x_ref.len() == n {
@@ -233,6 +241,40 @@ pub struct Renumbering {
     pub flip: Vec<bool>,
     /// For each wall-candidate slot, the slot it was before.
     pub wall_src: Vec<u32>,
+}
+
+/// Particles per block of the contact kernel's pair pass: a pair within a block is summed there,
+/// one reaching past it by the particle pass (the blocks fix the order of every sum, whatever
+/// the thread count).
+pub const PAIR_BLOCK: usize = 1024;
+
+/// The entries whose partner j lies in a later [`PAIR_BLOCK`] than their particle, grouped by j
+/// in increasing order.
+fn cross_index(start: &[u32], nbr: &[u32], n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut cross_start = vec![0u32; n + 1];
+    let cross = |i: usize, j: u32| i / PAIR_BLOCK != j as usize / PAIR_BLOCK;
+    for i in 0..n {
+        for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
+            if cross(i, j) {
+                cross_start[j as usize + 1] += 1;
+            }
+        }
+    }
+    for j in 0..n {
+        cross_start[j + 1] += cross_start[j];
+    }
+    let mut fill = cross_start.clone();
+    let mut cross_entry = vec![0u32; cross_start[n] as usize];
+    for i in 0..n {
+        for e in start[i] as usize..start[i + 1] as usize {
+            let j = nbr[e];
+            if cross(i, j) {
+                cross_entry[fill[j as usize] as usize] = e as u32;
+                fill[j as usize] += 1;
+            }
+        }
+    }
+    (cross_start, cross_entry)
 }
 
 /// The entries in which each particle is the partner j, grouped by j in increasing order.
