@@ -16,12 +16,13 @@ the window's frames in which the column still stands 2.5 d above the slab.
 """
 import argparse
 import math
-import subprocess
 import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+import sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.81
@@ -126,20 +127,18 @@ def funnel_scene(n_d, d=2e-3):
 
 
 def sweep(out, plot, reuse=False, scene="silo", threads=None):
-    cli = ROOT / "target" / "release" / "dem-cli"
     rows = []
     for n_d in [4, 5, 6, 7]:
         hole = n_d * 2e-3 / 2.0
         d = out / f"D{n_d}d"
         h5 = d / f"{scene}.h5"
         if not (reuse and h5.exists()):
-            extra = ["--threads", str(threads)] if threads else []
             if scene == "silo":
-                subprocess.run([str(cli), "run", str(ROOT / "scenes" / "silo.toml"), "--out", str(d), "--quiet", "--set", f"wall.0.hole-radius={hole}", *extra], check=True)
+                sweeps.run(ROOT / "scenes" / "silo.toml", d, [f"wall.0.hole-radius={hole}"], threads)
             else:
                 d.mkdir(parents=True, exist_ok=True)
                 (d / "funnel.toml").write_text(funnel_scene(n_d))
-                subprocess.run([str(cli), "run", str(d / "funnel.toml"), "--out", str(d), "--quiet", *extra], check=True)
+                sweeps.run(d / "funnel.toml", d, (), threads)
         r = analyse(str(h5))
         rows.append(r)
         c15 = r["W"] / (r["rho_b"] * math.sqrt(G) * (r["D"] - K_BEVERLOO * r["d"]) ** 2.5)
