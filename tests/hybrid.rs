@@ -227,6 +227,49 @@ fn a_sliding_oblique_impact_spins_as_each_method_predicts() {
     assert!(soft > coulomb && soft < soft_model, "soft-sphere spin {soft}: outside ({coulomb}, {soft_model})");
 }
 
+/// A sphere spinning about the normal of a plane falls onto it; returns (spin lost x R / u_n,
+/// wall impulses) once it has left the plane. Twisting friction mu_t = 0.1, no sliding.
+fn twist(speed: f64, fraction: f64) -> (f64, u64) {
+    let w0 = 50.0 * speed / R; // fast enough that twisting never stops within the contact
+    let text = format!(
+        "[simulation]\nintegrator = \"hybrid\"\ndt = \"auto\"\ndt-fraction = {fraction}\nduration = 1.0\n\n{}\nfriction = 0.5\ntwisting-friction = 0.1\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [{}]\nangular-velocities = [{}]\n\n[[wall]]\ntype = \"plane\"\n",
+        hooke(0.5),
+        v(V3::new(0.0, 0.0, R * 1.05)),
+        v(V3::new(0.0, 0.0, -speed)),
+        v(V3::new(0.0, 0.0, w0))
+    );
+    let mut s = sim(&text);
+    for _ in 0..200_000 {
+        s.step().unwrap();
+        if s.particles.vel[0][2] > 0.0 && s.particles.pos[0][2] > R && s.observe().contacts == 0 {
+            break;
+        }
+    }
+    ((w0 - s.particles.omega[0][2]) * R / speed, s.hard_counts().map_or(0, |h| h.wall))
+}
+
+/// Twisting (and likewise rolling) resistance takes the same spin from an impact whichever method
+/// resolves it. Soft contacts: a spring limited to mu_t R* |F_N|, so a contact takes at most
+/// mu_t R* times the integral of max(F_N, 0); a hybrid impulse takes mu_t R* j_n (no more than
+/// stops the relative twist), i.e. spin 2.5 mu_t (1 + e) u_n / R for a sphere on a wall. Measured:
+/// soft 0.3876, impulse 0.3750 (the soft contact takes 3.3% more: near its end the dashpot pulls
+/// and the spring's limit rests on max(F_N, 0), as in the sliding test above). Without that
+/// angular impulse the fast impact kept all its spin (lost 0).
+#[test]
+fn twisting_resistance_takes_the_same_spin_from_a_soft_contact_and_an_impulse() {
+    let u_h = hooke_threshold(false);
+    let cap = 2.5 * 0.1 * 1.5;
+    let soft_model = 2.5 * soft_sliding_impulse(0.5, 0.1);
+    let (soft, n_soft) = twist(0.1 * u_h, 0.01);
+    let (hard, n_hard) = twist(30.0 * u_h, 0.01);
+    println!("spin lost x R / u_n: soft {soft:.5}, impulse {hard:.5}, bound {cap:.5}, soft model {soft_model:.5}");
+    assert_eq!((n_soft, n_hard), (0, 1));
+    assert!((hard / cap - 1.0).abs() < 1e-9, "impulse: spin lost {hard} vs {cap}");
+    // the soft spring first winds up to its limit, so it may take a little less than the bound
+    assert!(soft > 0.97 * cap && soft < soft_model, "soft contact: spin lost {soft}, outside (0.97 x {cap}, {soft_model})");
+}
+
 /// Grains carried round inside a spinning drum graze its curved wall: apart by a hair, moving
 /// along it faster than the threshold but closing on it far slower. Such an approach is a soft
 /// contact in the making, not an impact; the hard-sphere search must not creep towards it by

@@ -28,7 +28,7 @@ pub mod toi;
 
 use crate::diag::StageTimes;
 use crate::domain::Domain;
-use crate::material::PairTable;
+use crate::material::{PairParams, PairTable};
 use crate::neighbor::NeighborList;
 use crate::sim::{StepError, Stuck};
 use crate::state::{Particles, V3};
@@ -581,6 +581,29 @@ impl HardState {
         }
     }
 
+    /// Under the hybrid rule, the angular impulse of rolling and twisting resistance in an impact:
+    /// the soft contacts' limited springs give at most mu_r R* |F_N| (rolling, against the relative
+    /// spin perpendicular to n) and mu_t R* |F_N| (twisting, about n) over a contact, so an impact
+    /// with normal impulse `j_n` takes at most mu_r R* j_n and mu_t R* j_n, and no more than
+    /// stops the relative rolling and twist (`w_rel` = w_i - w_j after the linear impulse,
+    /// `inv_i` the sum of the inverse moments of inertia). Returns the angular impulse on i (minus
+    /// it acts on j: a couple, so momentum and angular momentum are kept). Pure hard spheres: zero.
+    fn resistance(&self, w_rel: V3, n: V3, inv_i: f64, j_n: f64, r_eff: f64, pp: &PairParams) -> V3 {
+        if self.hybrid.is_none() || inv_i <= 0.0 {
+            return V3::zeros();
+        }
+        let limit = |stop: V3, mu: f64| {
+            let (len, cap) = (stop.norm(), mu * r_eff * j_n);
+            if len > cap {
+                stop * (cap / len)
+            } else {
+                stop
+            }
+        };
+        let twist = n * w_rel.dot(&n);
+        limit((w_rel - twist) * (-1.0 / inv_i), pp.mu_r) + limit(twist * (-1.0 / inv_i), pp.mu_t)
+    }
+
     /// The eps_n / eps_t impulse between particles i and j (both at the impact time). A stuck
     /// particle has infinite mass. Returns true if a speed now exceeds the step's bound.
     fn pair_impact(&mut self, w: &mut World, i: usize, j: usize) -> bool {
@@ -619,6 +642,9 @@ impl HardState {
         p.vel[j] -= jimp * mj;
         p.omega[i] += (n * -si).cross(&jimp) * ii;
         p.omega[j] += (n * sj).cross(&-jimp) * ij;
+        let l = self.resistance(p.omega[i] - p.omega[j], n, ii + ij, jimp.dot(&n).abs(), si * sj / (si + sj), pp);
+        p.omega[i] += l * ii;
+        p.omega[j] -= l * ij;
         p.vel[i].norm() > self.v_bound || p.vel[j].norm() > self.v_bound
     }
 
@@ -672,6 +698,8 @@ impl HardState {
         let jimp = self.coulomb(u_n * (-(1.0 + en) / mi), u_t * (-(1.0 - et) / inv_t), pp.mu_s);
         p.vel[i] += jimp * mi;
         p.omega[i] += (n * -s).cross(&jimp) * ii;
+        let l = self.resistance(p.omega[i] - at.spin, n, ii, jimp.dot(&n).abs(), s, pp);
+        p.omega[i] += l * ii;
         p.vel[i].norm() > self.v_bound
     }
 }
