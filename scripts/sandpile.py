@@ -12,12 +12,13 @@ top, i.e. the cone's flank without its rounded top and the single-layer skirt.
 """
 import argparse
 import math
-import subprocess
 import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+import sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -116,7 +117,6 @@ def main(argv):
 
 
 def sweep(out, threads=None, reuse=False, integrators=("soft",)):
-    cli = ROOT / "target" / "release" / "dem-cli"
     rows = []
     grid = [(mu_s, mu_r) for mu_r in [0.0, 0.1] for mu_s in [0.2, 0.5, 0.8]]
     for integrator in integrators:
@@ -124,10 +124,9 @@ def sweep(out, threads=None, reuse=False, integrators=("soft",)):
             d = out / f"{integrator}-mus{mu_s}-mur{mu_r}"
             h5 = d / "sandpile.h5"
             if not (reuse and h5.exists()):
-                sets = ["--set", f"material.0.friction={mu_s}", "--set", f"material.0.rolling-friction={mu_r}"]
-                sets += ["--set", f"simulation.integrator={integrator}"] if integrator != "soft" else []
-                sets += ["--threads", str(threads)] if threads else []
-                subprocess.run([str(cli), "run", str(ROOT / "scenes" / "sandpile.toml"), "--out", str(d), "--quiet", *sets], check=True)
+                sets = [f"material.0.friction={mu_s}", f"material.0.rolling-friction={mu_r}"]
+                sets += [f"simulation.integrator={integrator}"] if integrator != "soft" else []
+                sweeps.run(ROOT / "scenes" / "sandpile.toml", d, sets, threads)
             try:
                 res = analyse(str(h5))
             except SystemExit as e:  # no flank: the grains spread into a layer
@@ -144,17 +143,15 @@ def dense_limit(out, seeds, threads=None, reuse=False):
     """The hybrid's dense limit: the angle of soft and hybrid piles at mu_s = 0.5, mu_r = 0.1 over
     seeds (the seed jitters the lattice and so the column's collapse); the means, their scatter and
     the difference of the means with its standard error."""
-    cli = ROOT / "target" / "release" / "dem-cli"
     angles = {"soft": [], "hybrid": []}
     for integrator in angles:
         for seed in seeds:
             d = out / f"{integrator}-seed{seed}"
             h5 = d / "sandpile.h5"
             if not (reuse and h5.exists()):
-                sets = ["--set", "material.0.friction=0.5", "--set", "material.0.rolling-friction=0.1", "--set", f"simulation.seed={seed}"]
-                sets += ["--set", f"simulation.integrator={integrator}"] if integrator != "soft" else []
-                sets += ["--threads", str(threads)] if threads else []
-                subprocess.run([str(cli), "run", str(ROOT / "scenes" / "sandpile.toml"), "--out", str(d), "--quiet", *sets], check=True)
+                sets = ["material.0.friction=0.5", "material.0.rolling-friction=0.1", f"simulation.seed={seed}"]
+                sets += [f"simulation.integrator={integrator}"] if integrator != "soft" else []
+                sweeps.run(ROOT / "scenes" / "sandpile.toml", d, sets, threads)
             a = analyse(str(h5))["angle"]
             angles[integrator].append(a)
             print(f"{integrator:6s} seed {seed}: angle {a:5.2f} deg", flush=True)
