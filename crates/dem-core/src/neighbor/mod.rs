@@ -143,7 +143,7 @@ impl NeighborList {
         }
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
-        (self.cross_start, self.cross_entry) = cross_index(&start, &nbr, n);
+        (self.cross_start, self.cross_entry) = cross_index(&start, &self.rev_start, &self.rev_entry);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
@@ -194,7 +194,7 @@ impl NeighborList {
         self.start = rows(&mut pairs.iter().map(|p| p.0));
         self.nbr = pairs.iter().map(|p| p.1).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
-        (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.nbr, n);
+        (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.rev_start, &self.rev_entry);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
         if self.x_ref.len() == n {
@@ -249,30 +249,18 @@ pub struct Renumbering {
 pub const PAIR_BLOCK: usize = 1024;
 
 /// The entries whose partner j lies in a later [`PAIR_BLOCK`] than their particle, grouped by j
-/// in increasing order.
-fn cross_index(start: &[u32], nbr: &[u32], n: usize) -> (Vec<u32>, Vec<u32>) {
-    let mut cross_start = vec![0u32; n + 1];
-    let cross = |i: usize, j: u32| i / PAIR_BLOCK != j as usize / PAIR_BLOCK;
-    for i in 0..n {
-        for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
-            if cross(i, j) {
-                cross_start[j as usize + 1] += 1;
-            }
-        }
-    }
+/// in increasing order: the leading part of j's reverse entries, those before the first entry
+/// of j's own block.
+fn cross_index(start: &[u32], rev_start: &[u32], rev_entry: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let n = start.len().saturating_sub(1);
+    let mut cross_start = Vec::with_capacity(n + 1);
+    let mut cross_entry = Vec::new();
+    cross_start.push(0u32);
     for j in 0..n {
-        cross_start[j + 1] += cross_start[j];
-    }
-    let mut fill = cross_start.clone();
-    let mut cross_entry = vec![0u32; cross_start[n] as usize];
-    for i in 0..n {
-        for e in start[i] as usize..start[i + 1] as usize {
-            let j = nbr[e];
-            if cross(i, j) {
-                cross_entry[fill[j as usize] as usize] = e as u32;
-                fill[j as usize] += 1;
-            }
-        }
+        let block = start[j - j % PAIR_BLOCK];
+        let rev = &rev_entry[rev_start[j] as usize..rev_start[j + 1] as usize];
+        cross_entry.extend(rev.iter().take_while(|&&e| e < block));
+        cross_start.push(cross_entry.len() as u32);
     }
     (cross_start, cross_entry)
 }
