@@ -35,7 +35,7 @@ unsafe impl Send for Job {}
 struct Shared {
     /// Bumped (under `lock`) to publish a job.
     generation: AtomicU64,
-    job: Mutex<Option<(Job, usize)>>,
+    job: Mutex<Option<Job>>,
     /// Per thread, the tasks it has left to claim, as front | back << 32: thread k starts with
     /// the k-th of T equal runs of the task indices, takes from its front, and when done takes
     /// from the backs of the others. So each thread keeps the same part of the data from pass to
@@ -109,7 +109,7 @@ impl Team {
         // SAFETY: the helpers use the job only between seeing the new generation and their
         // decrement of `pending`, and this function returns only after `pending` is zero.
         let job = Job(unsafe { std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const (dyn Fn(usize) + Sync)>(task) });
-        *s.job.lock().unwrap_or_else(|e| e.into_inner()) = Some((job, n));
+        *s.job.lock().unwrap_or_else(|e| e.into_inner()) = Some(job);
         let t = s.runs.len();
         for (k, r) in s.runs.iter().enumerate() {
             r.store((k * n / t) as u64 | (((k + 1) * n / t) as u64) << 32, Ordering::SeqCst);
@@ -186,7 +186,7 @@ fn helper(s: &Shared, me: usize) {
         }
         seen = s.generation.load(Ordering::Acquire);
         let job = *s.job.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((Job(task), _)) = job {
+        if let Some(Job(task)) = job {
             // SAFETY: see `Team::run`.
             claim(s, me, unsafe { &*task });
         }

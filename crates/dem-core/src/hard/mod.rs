@@ -573,12 +573,7 @@ impl HardState {
         if self.hybrid.is_none() {
             return j_n + j_t;
         }
-        let (lim, jt) = (mu_s * j_n.norm(), j_t.norm());
-        if jt > lim {
-            j_n + j_t * (lim / jt)
-        } else {
-            j_n + j_t
-        }
+        j_n + capped(j_t, mu_s * j_n.norm())
     }
 
     /// Under the hybrid rule, the angular impulse of rolling and twisting resistance in an impact:
@@ -592,16 +587,8 @@ impl HardState {
         if self.hybrid.is_none() || inv_i <= 0.0 {
             return V3::zeros();
         }
-        let limit = |stop: V3, mu: f64| {
-            let (len, cap) = (stop.norm(), mu * r_eff * j_n);
-            if len > cap {
-                stop * (cap / len)
-            } else {
-                stop
-            }
-        };
         let twist = n * w_rel.dot(&n);
-        limit((w_rel - twist) * (-1.0 / inv_i), pp.mu_r) + limit(twist * (-1.0 / inv_i), pp.mu_t)
+        capped((w_rel - twist) * (-1.0 / inv_i), pp.mu_r * r_eff * j_n) + capped(twist * (-1.0 / inv_i), pp.mu_t * r_eff * j_n)
     }
 
     /// The eps_n / eps_t impulse between particles i and j (both at the impact time). A stuck
@@ -701,5 +688,16 @@ impl HardState {
         let l = self.resistance(p.omega[i] - at.spin, n, ii, jimp.dot(&n).abs(), s, pp);
         p.omega[i] += l * ii;
         p.vel[i].norm() > self.v_bound
+    }
+}
+
+/// `v` shortened to length `cap` if longer (the limit of a frictional or resisting impulse).
+#[inline]
+fn capped(v: V3, cap: f64) -> V3 {
+    let len = v.norm();
+    if len > cap {
+        v * (cap / len)
+    } else {
+        v
     }
 }
