@@ -322,3 +322,14 @@ fn glued_particles_name_a_wall() {
         GOOD.replace("radius = 0.5e-3\n", "radius = 0.5e-3\nglued-to = \"drum\"\n").replace("type = \"plane\"", "name = \"floor\"\ntype = \"plane\"");
     rejects("glued-to", &text, &["particles[0].glued-to", "names no wall (`drum`)", "walls: `floor`"]);
 }
+
+#[test]
+fn lattice_spacing_below_a_diameter_names_the_smallest_valid_one() {
+    let text = GOOD.replace(
+        "positions = [[0.0, 0.0, 0.001], [0.0, 0.0, 0.003]]",
+        "lattice = { min = [0.0, 0.0, 0.0], max = [0.01, 0.01, 0.01], spacing = 1.0e-3, jitter = 0.1 }",
+    );
+    assert_ne!(text, GOOD, "GOOD's positions line changed: update this test");
+    // 1 mm less twice 10% is 0.8 mm, below the 1 mm diameter; the smallest valid spacing is 1.25 mm
+    rejects("lattice-spacing", &text, &["particles[0].lattice.spacing", "smaller than the largest diameter 0.001", "at least 0.00125"]);
+}

@@ -386,9 +386,11 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                     l.spacing * (1.0 - 2.0 * jitter) >= 2.0 * rmax,
                     key("lattice.spacing"),
                     format!(
-                        "spacing {} (less twice the jitter) is smaller than the largest diameter {}: neighbours would overlap",
+                        "spacing {} minus twice the jitter ({}) is smaller than the largest diameter {}: neighbours would overlap; use a spacing of at least {}",
                         l.spacing,
-                        2.0 * rmax
+                        l.spacing * (1.0 - 2.0 * jitter),
+                        2.0 * rmax,
+                        2.0 * rmax / (1.0 - 2.0 * jitter)
                     ),
                 );
             let inside = l.inside.as_ref().and_then(|r| region(c, r, rmax, &key("lattice.inside")));
