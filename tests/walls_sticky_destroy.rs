@@ -6,6 +6,9 @@
 //!    turns at the disk's angular speed (1e-9 rad).
 //! 3. A destroying wall removes exactly the particle that touches it; the particle count drops by
 //!    one and the others carry on.
+//! 4. A removed particle takes part in no contact from the moment it is removed, although the
+//!    neighbour list is not rebuilt for it: a particle falling onto the spot where one was just
+//!    removed passes through it to the wall.
 
 use dem_core::V3;
 use dem_suite::{material, sim, v};
@@ -78,4 +81,44 @@ fn destroying_wall_removes_exactly_one_particle() {
     for i in [0, 2] {
         assert!((p.pos[i][2] - R).abs() < 1e-4, "particle {i} at z = {}", p.pos[i][2]);
     }
+}
+
+#[test]
+fn a_removed_particle_is_no_obstacle_before_the_next_list_build() {
+    // b falls 2.5 R behind a onto a destroying plane: when a is removed, b is a bit more than a
+    // diameter above it, well inside the list's range, and the list is not rebuilt for the
+    // removal; b must fall through a's place to the plane and be removed there too. With a still
+    // a contact partner, b lands on it, bounces, and is not removed within the window.
+    let text = format!(
+        "[simulation]\nduration = 10.0\ndt = 1.0e-5\ngravity = [0.0, 0.0, -9.81]\nskin = {skin}\n\n{}\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [[0.0, 0.0, {za}], [0.0, 0.0, {zb}]]\nvelocities = [[0.0, 0.0, -1.0], [0.0, 0.0, -1.0]]\n\n\
+         [[wall]]\ntype = \"plane\"\nrestitution = -1.0\n",
+        material("m", "stiffness = 1.0e4\nrestitution = 0.5"),
+        skin = 4.0 * R,
+        za = 1.5 * R,
+        zb = 4.0 * R,
+    );
+    let mut s = sim(&text);
+    let mut removed_a_at = None;
+    let mut builds_at_removal = 0;
+    for _ in 0..2000 {
+        s.step().unwrap();
+        if removed_a_at.is_none() && s.particles.removed[0] {
+            removed_a_at = Some(s.time);
+            builds_at_removal = s.neighbor_builds();
+            let gap = s.particles.pos[1][2] - s.particles.pos[0][2] - 2.0 * R;
+            assert!(gap > 0.0 && gap < R, "b is {gap} m above a when a is removed: the test needs it close");
+        }
+        // above the plane's reach, only a (resting at z = R, its top at 2 R) could push b up
+        if s.particles.pos[1][2] > 1.5 * R {
+            assert!(s.particles.vel[1][2] < 0.0, "b was pushed up at t = {} s: the removed particle was still an obstacle", s.time);
+        }
+        if s.particles.removed[1] {
+            break;
+        }
+    }
+    let t_a = removed_a_at.expect("a reached the plane");
+    println!("a removed at {t_a:.5} s; b removed at {:.5} s; list builds {} at a's removal, {} at the end", s.time, builds_at_removal, s.neighbor_builds());
+    assert!(s.particles.removed[1], "b never reached the plane");
+    assert!(s.time - t_a < 3.0 * R / 1.0, "b took {} s after a to reach the plane (free fall from 2.5 R at >= 1 m/s needs < 0.0125 s)", s.time - t_a);
 }

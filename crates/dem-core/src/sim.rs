@@ -151,6 +151,10 @@ pub struct Simulation {
     pub times: StageTimes,
     /// True when some wall sticks or removes particles.
     special_walls: bool,
+    /// Removed particles at the last neighbour build (the list leaves them out). A removal does
+    /// not rebuild the list: until the next build the pair pass skips the pairs of particles
+    /// removed since ([`ForceCtx::inert`]); a hopper removes a grain every few steps.
+    removed_at_build: usize,
     /// Particles the integrator leaves alone (stuck or removed).
     pub(crate) frozen: Vec<bool>,
     pub(crate) stuck: Vec<Option<Stuck>>,
@@ -228,6 +232,7 @@ impl Simulation {
             forces_ready: false,
             times: StageTimes::default(),
             special_walls: scene.walls.iter().any(|w| w.mode() != WallMode::Contact) || !scene.glued.is_empty(),
+            removed_at_build: usize::MAX,
             frozen: scene.particles.removed.clone(),
             stuck: vec![None; n],
             stuck_list: vec![],
@@ -343,6 +348,7 @@ impl Simulation {
             self.v_max = 0.0;
             let p = &self.particles;
             self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
+            self.removed_at_build = count_removed(&p.removed);
             self.kernel.load_history(&self.nl, hist);
         }
         self.forces_ready = true;
@@ -379,6 +385,7 @@ impl Simulation {
             }
             let p = &self.particles;
             let old = self.nl.build(&p.pos, &p.radius, &self.domain, &self.walls, self.time, &p.removed);
+            self.removed_at_build = count_removed(&p.removed);
             self.kernel.carry_history(&self.nl, &old);
             self.times.neighbor += t0.elapsed().as_secs_f64();
         }
@@ -387,8 +394,10 @@ impl Simulation {
     /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
     /// `stretch` false evaluates without advancing the springs (the initial evaluation).
     fn pair_pass(&mut self, stretch: bool) -> Option<(u32, u32)> {
+        let inert = self.inert();
         let p = &mut self.particles;
         let ctx = ForceCtx {
+            inert: inert.then_some(&p.removed[..]),
             team: &self.team,
             pos: &p.pos,
             vel: &self.vel_pred,
@@ -406,6 +415,12 @@ impl Simulation {
             v_max: self.v_max,
         };
         self.kernel.pairs(&ctx, (&mut p.force, &mut p.torque), &mut self.times)
+    }
+
+    /// True when some particle was removed (or a removed slot refilled) since the last neighbour
+    /// build, so the pair pass must skip the removed particles the list still holds.
+    fn inert(&self) -> bool {
+        self.special_walls && count_removed(&self.particles.removed) != self.removed_at_build
     }
 
     /// The error for a pair found overlapping beyond [`OVERLAP_LIMIT`] during the step.
@@ -858,8 +873,8 @@ impl Simulation {
 
     /// Sticks or removes the particles touching sticking or destroying walls at time `t` (their
     /// positions are at t), and moves every stuck particle with its wall. Returns the largest
-    /// squared displacement of a stuck particle since the last neighbour build (infinite after a
-    /// removal, so the list is rebuilt without the removed particle).
+    /// squared displacement of a stuck particle since the last neighbour build (a removed
+    /// particle stays in the list until its next build, inert: [`Simulation::inert`]).
     fn wall_events(&mut self, t: f64) -> f64 {
         let p = &mut self.particles;
         let nl = &self.nl;
@@ -879,10 +894,10 @@ impl Simulation {
                     }
                     self.frozen[i] = true;
                     if mode == WallMode::Destroy {
+                        // the list keeps it until the next build; the pair pass skips it
                         p.removed[i] = true;
                         p.vel[i] = V3::zeros();
                         p.omega[i] = V3::zeros();
-                        disp2 = f64::INFINITY;
                     } else {
                         self.stuck[i] = Some(Stuck::at(w, wall, placed[w].origin, t, p.pos[i]));
                         self.stuck_list.push(i);
@@ -1024,6 +1039,7 @@ impl Simulation {
     fn contacts_with(&self, nl: &NeighborList) -> Vec<ContactRecord> {
         let p = &self.particles;
         let ctx = ForceCtx {
+            inert: (std::ptr::eq(nl, &self.nl) && self.inert()).then_some(&p.removed[..]),
             team: &self.team,
             pos: &p.pos,
             vel: &p.vel,
@@ -1042,4 +1058,9 @@ impl Simulation {
         };
         self.kernel.contacts(&ctx)
     }
+}
+
+/// Number of removed particles.
+fn count_removed(removed: &[bool]) -> usize {
+    removed.iter().filter(|&&r| r).count()
 }

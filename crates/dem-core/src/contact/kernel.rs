@@ -21,6 +21,9 @@ const FINISH_TASK: usize = 256;
 
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
+    /// Particles that take part in no pair although the list holds them (removed since its last
+    /// build), if any.
+    pub inert: Option<&'a [bool]>,
     /// The threads that share the pass out.
     pub team: &'a Team,
     /// Positions at the force time.
@@ -327,7 +330,16 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     /// Pair i-j geometry: `Some((n, overlap, l_p, l_n))` when touching or about to touch within
     /// the step (the overlap may then be negative).
     #[inline(always)]
-    fn pair_geom(ctx: &ForceCtx, i: usize, j: usize) -> Option<(V3, f64, f64, f64)> {
+    /// `INERT`: the scene has particles removed since the list's build ([`ForceCtx::inert`]); a
+    /// parameter, so the pair pass of every other step pays nothing for the test.
+    fn pair_geom<const INERT: bool>(ctx: &ForceCtx, i: usize, j: usize) -> Option<(V3, f64, f64, f64)> {
+        if INERT {
+            if let Some(r) = ctx.inert {
+                if r[i] | r[j] {
+                    return None;
+                }
+            }
+        }
         let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
         let r2 = d.norm_squared();
         let rs = ctx.radius[i] + ctx.radius[j];
@@ -340,6 +352,61 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let n = if dist > 0.0 { d * (dist * (1.0 / r2)) } else { V3::z() };
         let x = rs - dist;
         Some((n, x, ctx.radius[i] - 0.5 * x, ctx.radius[j] - 0.5 * x))
+    }
+
+    /// Pass 1 over block `c` of the pair pass: its pairs' forces, summed into the block's
+    /// particles (`af`, `at`), with a record for each pair reaching past the block.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn pair_block<const INERT: bool>(
+        &self,
+        ctx: &ForceCtx,
+        c: usize,
+        n: usize,
+        h: &mut [Hist<T, R, W>],
+        o: &mut [PairOut],
+        t: &mut [bool],
+        af: &mut [V3],
+        at: &mut [V3],
+    ) -> Option<(u32, u32)> {
+        let nl = ctx.nl;
+        let c0 = c * CHUNK;
+        let c1 = (c0 + CHUNK).min(n);
+        let base = nl.start[c0] as usize;
+        af.fill(V3::zeros());
+        at.fill(V3::zeros());
+        let mut deep: Option<(u32, u32)> = None;
+        for i in c0..c1 {
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                let j = nl.nbr[e] as usize;
+                let kk = e - base;
+                let geom = Self::pair_geom::<INERT>(ctx, i, j);
+                match geom.and_then(|g| self.pair(ctx, i, j, g, &mut h[kk], false).map(|o| (o, g.1))) {
+                    None => {
+                        h[kk] = Default::default();
+                        t[kk] = false;
+                    }
+                    Some((out, x)) => {
+                        if x > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && deep.is_none() {
+                            deep = Some((i as u32, j as u32));
+                        }
+                        if j < c1 {
+                            af[i - c0] += out.f;
+                            at[i - c0] += out.tp;
+                            af[j - c0] -= out.f;
+                            at[j - c0] += out.tn;
+                            t[kk] = false;
+                        } else {
+                            af[i - c0] += out.f;
+                            at[i - c0] += out.tp;
+                            o[kk] = PairOut { f: out.f, tj: out.tn };
+                            t[kk] = true;
+                        }
+                    }
+                }
+            }
+        }
+        deep
     }
 
     #[inline(always)]
@@ -406,43 +473,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .collect();
         let k = self.laws;
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| {
-            let c0 = c * CHUNK;
-            let c1 = (c0 + CHUNK).min(n);
-            let base = nl.start[c0] as usize;
-            af.fill(V3::zeros());
-            at.fill(V3::zeros());
-            let mut deep: Option<(u32, u32)> = None;
-            for i in c0..c1 {
-                for e in nl.start[i] as usize..nl.start[i + 1] as usize {
-                    let j = nl.nbr[e] as usize;
-                    let kk = e - base;
-                    let geom = Laws::<N, T, R, W>::pair_geom(ctx, i, j);
-                    match geom.and_then(|g| k.pair(ctx, i, j, g, &mut h[kk], false).map(|o| (o, g.1))) {
-                        None => {
-                            h[kk] = Default::default();
-                            t[kk] = false;
-                        }
-                        Some((out, x)) => {
-                            if x > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && deep.is_none() {
-                                deep = Some((i as u32, j as u32));
-                            }
-                            if j < c1 {
-                                af[i - c0] += out.f;
-                                at[i - c0] += out.tp;
-                                af[j - c0] -= out.f;
-                                at[j - c0] += out.tn;
-                                t[kk] = false;
-                            } else {
-                                af[i - c0] += out.f;
-                                at[i - c0] += out.tp;
-                                o[kk] = PairOut { f: out.f, tj: out.tn };
-                                t[kk] = true;
-                            }
-                        }
-                    }
-                }
+            if ctx.inert.is_some() {
+                k.pair_block::<true>(ctx, c, n, h, o, t, af, at)
+            } else {
+                k.pair_block::<false>(ctx, c, n, h, o, t, af, at)
             }
-            deep
         });
         let deep = deep.into_iter().flatten().min();
         times.pairs += t0.elapsed().as_secs_f64();
@@ -594,13 +629,16 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         for i in 0..n {
             for e in ctx.nl.start[i] as usize..ctx.nl.start[i + 1] as usize {
                 let j = ctx.nl.nbr[e] as usize;
-                if let Some(g) = Laws::<N, T, R, W>::pair_geom(&diag, i, j) {
+                if let Some(g) = Laws::<N, T, R, W>::pair_geom::<true>(&diag, i, j) {
                     let mut h = self.pair_hist.get(e).copied().unwrap_or_default();
                     let Some(o) = self.laws.pair(&diag, i, j, g, &mut h, true) else {
                         continue;
                     };
                     v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
                 }
+            }
+            if ctx.inert.is_some_and(|r| r[i]) {
+                continue;
             }
             for g in ctx.nl.wall_start[i] as usize..ctx.nl.wall_start[i + 1] as usize {
                 let w = ctx.nl.wall_ids[g] as usize;
