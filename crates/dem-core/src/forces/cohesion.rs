@@ -98,12 +98,20 @@ impl Cohesion {
             tasks.push((c0, c1, a));
             rest = b;
         }
+        let range = cfg.range();
         tasks.into_par_iter().for_each(|(c0, c1, o)| {
             let base = nl.start[c0] as usize;
             for i in c0..c1 {
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
                     let dx = domain.delta(&pos[i], &pos[j]);
+                    // most listed pairs are out of range: no root for them (the margin keeps the
+                    // test on the safe side of `pull`'s own, so results are unchanged)
+                    let reach = radius[i] + radius[j] + range;
+                    if dx.norm_squared() > reach * reach * (1.0 + 1e-9) {
+                        o[e - base] = V3::zeros();
+                        continue;
+                    }
                     let d = dx.norm();
                     o[e - base] = match cfg.pull(d, radius[i], radius[j]) {
                         Some((f, _)) if d > 0.0 => dx * (-f / d),
