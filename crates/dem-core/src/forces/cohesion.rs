@@ -18,7 +18,7 @@
 //! entry order, as the contact forces are: results do not depend on the thread count.
 
 use crate::domain::Domain;
-use crate::neighbor::NeighborList;
+use crate::neighbor::{NeighborList, PAIR_BLOCK};
 use crate::state::V3;
 use rayon::prelude::*;
 
@@ -79,6 +79,11 @@ impl Cohesion {
     }
 
     /// Adds the cohesive forces of every listed pair to `force`.
+    ///
+    /// As the contact pass: each task owns a block of [`PAIR_BLOCK`] particles and its entries; a
+    /// pair inside the block adds its force to both particles at once, a pair reaching past the
+    /// block leaves a record that a second pass adds to its partner (`NeighborList::cross_entry`,
+    /// in entry order). The blocks do not depend on the thread count, so neither does any sum.
     pub fn add_forces(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, nl: &NeighborList, force: &mut [V3]) {
         let n = pos.len();
         if nl.start.len() != n + 1 {
@@ -86,47 +91,47 @@ impl Cohesion {
         }
         self.out.resize(nl.nbr.len(), V3::zeros());
         let cfg = self.cfg;
-        let out = &mut self.out;
-        // one task per block of particles, each owning its entries
-        let mut tasks = Vec::new();
-        let mut rest: &mut [V3] = out;
-        const CHUNK: usize = 1024;
-        for c0 in (0..n).step_by(CHUNK) {
-            let c1 = (c0 + CHUNK).min(n);
-            let len = (nl.start[c1] - nl.start[c0]) as usize;
-            let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
-            tasks.push((c0, c1, a));
-            rest = b;
-        }
         let range = cfg.range();
-        tasks.into_par_iter().for_each(|(c0, c1, o)| {
+        let mut tasks = Vec::new();
+        let (mut rest, mut frest): (&mut [V3], &mut [V3]) = (&mut self.out, &mut force[..n]);
+        for c0 in (0..n).step_by(PAIR_BLOCK) {
+            let c1 = (c0 + PAIR_BLOCK).min(n);
+            let (a, b) = std::mem::take(&mut rest).split_at_mut((nl.start[c1] - nl.start[c0]) as usize);
+            let (fa, fb) = std::mem::take(&mut frest).split_at_mut(c1 - c0);
+            tasks.push((c0, c1, a, fa));
+            (rest, frest) = (b, fb);
+        }
+        tasks.into_par_iter().for_each(|(c0, c1, o, f)| {
             let base = nl.start[c0] as usize;
             for i in c0..c1 {
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
                     let dx = domain.delta(&pos[i], &pos[j]);
                     // most listed pairs are out of range: no root for them (the margin keeps the
-                    // test on the safe side of `pull`'s own, so results are unchanged)
+                    // test on the safe side of `pull`'s own)
                     let reach = radius[i] + radius[j] + range;
-                    if dx.norm_squared() > reach * reach * (1.0 + 1e-9) {
-                        o[e - base] = V3::zeros();
-                        continue;
-                    }
-                    let d = dx.norm();
-                    o[e - base] = match cfg.pull(d, radius[i], radius[j]) {
-                        Some((f, _)) if d > 0.0 => dx * (-f / d),
-                        _ => V3::zeros(),
+                    let fe = if dx.norm_squared() > reach * reach * (1.0 + 1e-9) {
+                        V3::zeros()
+                    } else {
+                        let d = dx.norm();
+                        match cfg.pull(d, radius[i], radius[j]) {
+                            Some((p, _)) if d > 0.0 => dx * (-p / d),
+                            _ => V3::zeros(),
+                        }
                     };
+                    f[i - c0] += fe;
+                    if j < c1 {
+                        f[j - c0] -= fe;
+                    } else {
+                        o[e - base] = fe;
+                    }
                 }
             }
         });
         let out = &self.out;
-        force.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, f)| {
-            for r in nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize {
-                *f -= out[nl.rev_entry[r] as usize];
-            }
-            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
-                *f += out[e];
+        force[..n].par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, f)| {
+            for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
+                *f -= out[e as usize];
             }
         });
     }
