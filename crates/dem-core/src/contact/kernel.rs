@@ -328,10 +328,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     /// Pair i-j geometry: `Some((n, overlap, l_p, l_n))` when touching or about to touch within
-    /// the step (the overlap may then be negative).
+    /// the step (the overlap may then be negative). `INERT`: the scene has particles removed
+    /// since the list's build ([`ForceCtx::inert`]); a parameter, so the pair pass of every other
+    /// step pays nothing for the test.
     #[inline(always)]
-    /// `INERT`: the scene has particles removed since the list's build ([`ForceCtx::inert`]); a
-    /// parameter, so the pair pass of every other step pays nothing for the test.
     fn pair_geom<const INERT: bool>(ctx: &ForceCtx, i: usize, j: usize) -> Option<(V3, f64, f64, f64)> {
         if INERT {
             if let Some(r) = ctx.inert {
