@@ -6,7 +6,7 @@ grains, 40% full, glass-like soft spheres), run for 1.5 turns at Fr = 0.03 and a
 angle averaged over the last 0.75 turn. Required: both in the range of glass beads' dynamic
 angles (25-60 degrees), the bed not centrifuged (its centre of mass more than 0.35 R from the
 axis), and the angle at Fr = 0.3 at least 5 degrees above the one at Fr = 0.03. The full sweep
-(docs/validation.md) measured 38.1 and 49.6 degrees (centre-of-mass method) with standard
+(docs/validation.md) measured 38.3 and 49.5 degrees (centre-of-mass method) with standard
 errors of 0.2-0.3 degrees; Brucks et al. report the same rise of the angle with Fr in the
 rolling and cascading regimes.
 
