@@ -139,7 +139,7 @@ pub struct FinishOut {
 }
 
 /// Splits `s` into consecutive chunks of the given sizes.
-fn split_chunks<T>(mut s: &mut [T], sizes: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+pub(crate) fn split_chunks<T>(mut s: &mut [T], sizes: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
     let mut v = Vec::new();
     for len in sizes {
         let (a, b) = std::mem::take(&mut s).split_at_mut(len);

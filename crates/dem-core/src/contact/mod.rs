@@ -4,7 +4,7 @@
 //! friction pays neither for its history nor for its arithmetic: the kernel is monomorphised once
 //! per combination and chosen once per scene (`kernel::build`).
 
-mod kernel;
+pub(crate) mod kernel;
 mod laws;
 
 pub use kernel::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, HistoryRecord, StepKernel};

@@ -17,6 +17,7 @@
 //! Forces are computed once per neighbour-list entry in parallel and summed per particle in
 //! entry order, as the contact forces are: results do not depend on the thread count.
 
+use crate::contact::kernel::split_chunks;
 use crate::domain::Domain;
 use crate::neighbor::{NeighborList, PAIR_BLOCK};
 use crate::state::V3;
@@ -92,15 +93,13 @@ impl Cohesion {
         self.out.resize(nl.nbr.len(), V3::zeros());
         let cfg = self.cfg;
         let range = cfg.range();
-        let mut tasks = Vec::new();
-        let (mut rest, mut frest): (&mut [V3], &mut [V3]) = (&mut self.out, &mut force[..n]);
-        for c0 in (0..n).step_by(PAIR_BLOCK) {
-            let c1 = (c0 + PAIR_BLOCK).min(n);
-            let (a, b) = std::mem::take(&mut rest).split_at_mut((nl.start[c1] - nl.start[c0]) as usize);
-            let (fa, fb) = std::mem::take(&mut frest).split_at_mut(c1 - c0);
-            tasks.push((c0, c1, a, fa));
-            (rest, frest) = (b, fb);
-        }
+        let blocks = (0..n).step_by(PAIR_BLOCK).map(|c0| (c0, (c0 + PAIR_BLOCK).min(n)));
+        let tasks: Vec<_> = blocks
+            .clone()
+            .zip(split_chunks(&mut self.out, blocks.clone().map(|(c0, c1)| (nl.start[c1] - nl.start[c0]) as usize)))
+            .zip(split_chunks(&mut force[..n], blocks.map(|(c0, c1)| c1 - c0)))
+            .map(|(((c0, c1), o), f)| (c0, c1, o, f))
+            .collect();
         tasks.into_par_iter().for_each(|(c0, c1, o, f)| {
             let base = nl.start[c0] as usize;
             for i in c0..c1 {
