@@ -15,7 +15,8 @@ use dem_suite::{sim, v};
 use std::fmt::Write as _;
 use std::time::Instant;
 
-const BOX: &str = "[[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.048, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\n\
+const BOX: &str =
+    "[[wall]]\ntype = \"plane\"\norient = [1.0, 0.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.048, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\n\n\
      [[wall]]\ntype = \"plane\"\norient = [0.0, 1.0, 0.0]\n\n[[wall]]\ntype = \"plane\"\norigin = [0.0, 0.03, 0.0]\norient = [0.0, -1.0, 0.0]\n";
 
 /// A variant: `material` lines, floor `wall` lines, extra top-level sections, and the particles.
@@ -67,7 +68,10 @@ fn main() {
     let mut csv = String::new();
     let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
     let threads = rayon::current_num_threads();
-    let _ = writeln!(csv, "# cargo bench --bench features: {n} spheres at rest in a settled pack, {STEPS} steps (self-gravity 100), {threads} threads, machine {host}");
+    let _ = writeln!(
+        csv,
+        "# cargo bench --bench features: {n} spheres at rest in a settled pack, {STEPS} steps (self-gravity 100), {threads} threads, machine {host}"
+    );
     let _ = writeln!(csv, "variant,us_per_particle_step_min,ratio_to_none_min,median,max");
     for (k, (name, text, _)) in variants.iter().enumerate() {
         let lo = min(&times[k]);

@@ -118,7 +118,12 @@ fn a_removed_particle_is_no_obstacle_before_the_next_list_build() {
         }
     }
     let t_a = removed_a_at.expect("a reached the plane");
-    println!("a removed at {t_a:.5} s; b removed at {:.5} s; list builds {} at a's removal, {} at the end", s.time, builds_at_removal, s.neighbor_builds());
+    println!(
+        "a removed at {t_a:.5} s; b removed at {:.5} s; list builds {} at a's removal, {} at the end",
+        s.time,
+        builds_at_removal,
+        s.neighbor_builds()
+    );
     assert!(s.particles.removed[1], "b never reached the plane");
     assert!(s.time - t_a < 3.0 * R / 1.0, "b took {} s after a to reach the plane (free fall from 2.5 R at >= 1 m/s needs < 0.0125 s)", s.time - t_a);
 }

@@ -276,6 +276,13 @@ impl Simulation {
         self.kernel.describe()
     }
 
+    /// Uses the batched pair pass where the laws allow it (the default) or the scalar one; both
+    /// give bit-identical results, which `tests/batched_pairs.rs` checks with this switch.
+    #[doc(hidden)]
+    pub fn set_batched_pairs(&mut self, on: bool) {
+        self.kernel.set_batched(on);
+    }
+
     /// Bytes of contact history per contact.
     pub fn history_bytes(&self) -> usize {
         if self.hard.is_some() {

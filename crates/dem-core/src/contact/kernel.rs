@@ -1,5 +1,6 @@
 //! The contact kernel: every pair and wall contact of one step, monomorphised per law combination.
 
+use super::batch::{self, Batch, LANES};
 use super::laws::*;
 use crate::diag::StageTimes;
 use crate::domain::Domain;
@@ -196,6 +197,9 @@ pub trait StepKernel: Send + Sync {
     /// Switches the hybrid rule on: a pair that touches only within the step (no overlap at the
     /// force time) while approaching or separating faster than its threshold gets no force.
     fn set_hybrid(&mut self, rule: Hybrid);
+    /// Uses the batched pair pass where the laws allow it (the default), or the scalar one
+    /// (for the test that they agree bit for bit).
+    fn set_batched(&mut self, on: bool);
 }
 
 /// One pair's or wall contact's saved history.
@@ -250,6 +254,8 @@ struct Laws<N, T, R, W> {
 struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     laws: Laws<N, T, R, W>,
     names: [&'static str; 4],
+    /// Use the batched pair pass where it covers the laws.
+    batch: bool,
     pair_hist: Vec<Hist<T, R, W>>,
     pair_out: Vec<PairOut>,
     touch: Vec<bool>,
@@ -409,6 +415,69 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         deep
     }
 
+    /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke, a
+    /// tangential spring or none, no rolling or twisting resistance, no hybrid rule): the same
+    /// results as [`Self::pair_block`], bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    fn pair_block_batched<const INERT: bool, const FRICTION: bool, const TRUNCATE: bool>(
+        &self,
+        ctx: &ForceCtx,
+        c: usize,
+        n: usize,
+        h: &mut [Hist<T, R, W>],
+        o: &mut [PairOut],
+        t: &mut [bool],
+        af: &mut [V3],
+        at: &mut [V3],
+    ) -> Option<(u32, u32)> {
+        let nl = ctx.nl;
+        let c0 = c * CHUNK;
+        let c1 = (c0 + CHUNK).min(n);
+        let base = nl.start[c0] as usize;
+        af.fill(V3::zeros());
+        at.fill(V3::zeros());
+        let mut deep: Option<(u32, u32)> = None;
+        let mut b = Batch::new();
+        let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };
+        for i in c0..c1 {
+            let (xi, ri) = (ctx.pos[i], ctx.radius[i]);
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                let j = nl.nbr[e] as usize;
+                let kk = e - base;
+                // the gather, without a branch on the outcome (which no predictor guesses): the
+                // pair fills the next lane whether or not it is within reach, and the lane is
+                // kept (the count advances) only if it is; its history is read, then cleared,
+                // and the scatter writes it back for a pair in contact.
+                let d = ctx.domain.delta(&xi, &ctx.pos[j]);
+                let r2 = d.norm_squared();
+                let rj = ctx.radius[j];
+                let reach = (ri + rj) + ctx.v_max * ctx.dt;
+                let mut keep = r2 < reach * reach;
+                if INERT {
+                    keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
+                }
+                let l = b.len;
+                let s = T::spring(&sink.h[kk].0);
+                sink.h[kk] = Default::default();
+                sink.t[kk] = false;
+                (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
+                for a in 0..3 {
+                    b.d[a][l] = d[a];
+                    b.s[a][l] = s[a];
+                }
+                b.r2[l] = r2;
+                b.len = l + keep as usize;
+                if b.len == LANES {
+                    sink.flush::<FRICTION, TRUNCATE>(ctx, &mut b);
+                }
+            }
+        }
+        if b.len > 0 {
+            sink.flush::<FRICTION, TRUNCATE>(ctx, &mut b);
+        }
+        deep
+    }
+
     #[inline(always)]
     fn pair(&self, ctx: &ForceCtx, i: usize, j: usize, g: (V3, f64, f64, f64), h: &mut Hist<T, R, W>, e: bool) -> Option<Out> {
         let (n, x, l_p, l_n) = g;
@@ -445,6 +514,61 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 }
 
+/// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
+struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
+    c0: usize,
+    c1: usize,
+    h: &'a mut [Hist<T, R, W>],
+    o: &'a mut [PairOut],
+    t: &'a mut [bool],
+    af: &'a mut [V3],
+    at: &'a mut [V3],
+    deep: &'a mut Option<(u32, u32)>,
+}
+
+impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
+    /// Computes the batch's lanes and scatters them in entry order (so every sum is the scalar
+    /// pass's, in its order); empties the batch.
+    fn flush<const FRICTION: bool, const TRUNCATE: bool>(&mut self, ctx: &ForceCtx, b: &mut Batch) {
+        // the rest of the kept lanes' inputs (the gather took only what the reach test needs)
+        for l in 0..b.len {
+            let (i, j) = (b.i[l] as usize, b.j[l] as usize);
+            let (dv, wi, wj) = (ctx.vel[i] - ctx.vel[j], ctx.omega[i], ctx.omega[j]);
+            for a in 0..3 {
+                b.dv[a][l] = dv[a];
+                b.wi[a][l] = wi[a];
+                b.wj[a][l] = wj[a];
+            }
+            (b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (ctx.radius[i], ctx.radius[j], ctx.mass[i], ctx.mass[j]);
+            let p = ctx.table.get(ctx.material[i], ctx.material[j]);
+            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s);
+        }
+        batch::compute::<FRICTION, TRUNCATE>(b, ctx.dt);
+        let (c0, c1) = (self.c0, self.c1);
+        for k in 0..b.len {
+            let (kk, i, j) = (b.kk[k] as usize, b.i[k] as usize, b.j[k] as usize);
+            if !b.ok[k] {
+                continue; // its history was cleared by the gather
+            }
+            if b.x[k] > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && self.deep.is_none() {
+                *self.deep = Some((i as u32, j as u32));
+            }
+            let (f, tp, tn) = batch::out(b, k);
+            self.af[i - c0] += f;
+            self.at[i - c0] += tp;
+            if j < c1 {
+                self.af[j - c0] -= f;
+                self.at[j - c0] += tn;
+            } else {
+                self.o[kk] = PairOut { f, tj: tn };
+                self.t[kk] = true;
+            }
+            T::set_spring(&mut self.h[kk].0, [b.s[0][k], b.s[1][k], b.s[2][k]]);
+        }
+        b.len = 0;
+    }
+}
+
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
     fn pairs(&mut self, ctx: &ForceCtx, sums: (&mut [V3], &mut [V3]), times: &mut StageTimes) -> Option<(u32, u32)> {
         let t0 = Instant::now();
@@ -454,7 +578,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.pair_hist.resize(m, Default::default());
         self.pair_out.resize(m, PairOut::default());
         self.touch.resize(m, false);
-
 
         // Pass 1, over pairs: each task owns the entries of a fixed block of CHUNK particles. A
         // pair inside the block adds its force to both particles' block sums at once (kept in the
@@ -472,12 +595,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let k = self.laws;
-        let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| {
-            if ctx.inert.is_some() {
-                k.pair_block::<true>(ctx, c, n, h, o, t, af, at)
-            } else {
-                k.pair_block::<false>(ctx, c, n, h, o, t, af, at)
-            }
+        // the batched pass where it covers the laws (decided at compile time but for the rule)
+        let batched = N::HOOKE && R::OFF && W::OFF && k.hybrid.is_none() && self.batch;
+        let rule = k.tan.batch_rule();
+        let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
+            (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),
+            (false, false, _) => k.pair_block::<false>(ctx, c, n, h, o, t, af, at),
+            (true, false, None) => k.pair_block_batched::<false, false, false>(ctx, c, n, h, o, t, af, at),
+            (true, false, Some(false)) => k.pair_block_batched::<false, true, false>(ctx, c, n, h, o, t, af, at),
+            (true, false, Some(true)) => k.pair_block_batched::<false, true, true>(ctx, c, n, h, o, t, af, at),
+            (true, true, None) => k.pair_block_batched::<true, false, false>(ctx, c, n, h, o, t, af, at),
+            (true, true, Some(false)) => k.pair_block_batched::<true, true, false>(ctx, c, n, h, o, t, af, at),
+            (true, true, Some(true)) => k.pair_block_batched::<true, true, true>(ctx, c, n, h, o, t, af, at),
         });
         let deep = deep.into_iter().flatten().min();
         times.pairs += t0.elapsed().as_secs_f64();
@@ -693,6 +822,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.laws.hybrid = Some(rule);
     }
 
+    fn set_batched(&mut self, on: bool) {
+        self.batch = on;
+    }
+
     fn load_history(&mut self, nl: &NeighborList, records: &[HistoryRecord]) {
         let n = nl.start.len().saturating_sub(1);
         self.pair_hist = vec![Default::default(); nl.nbr.len()];
@@ -726,6 +859,7 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
         Box::new(Kernel {
             laws: Laws { normal: n, tan: t, roll: r, twist: w, hybrid: None },
             names,
+            batch: true,
             pair_hist: vec![],
             pair_out: vec![],
             touch: vec![],

@@ -37,6 +37,8 @@ pub struct NormalOut {
 
 /// A normal force law.
 pub trait Normal: Copy + Send + Sync + 'static {
+    /// The linear law, which the batched pair pass ([`super::batch`]) computes.
+    const HOOKE: bool = false;
     /// Normal force for overlap `x` and normal relative speed `vn` (negative while approaching).
     fn force(&self, x: f64, vn: f64, r_eff: f64, mu: f64, p: &PairParams) -> NormalOut;
     /// Elastic energy stored at overlap `x`, J.
@@ -67,6 +69,7 @@ pub trait Normal: Copy + Send + Sync + 'static {
 pub struct Hooke;
 
 impl Normal for Hooke {
+    const HOOKE: bool = true;
     #[inline(always)]
     fn force(&self, x: f64, vn: f64, _r_eff: f64, mu: f64, p: &PairParams) -> NormalOut {
         let c_n = p.damp_n * mu.sqrt();
@@ -169,6 +172,13 @@ pub trait Tangential: Copy + Send + Sync + 'static {
     fn force(&self, g: &Geom, u_t: V3, nf: &NormalOut, h: &mut Self::History, p: &PairParams) -> V3;
     /// Elastic energy in the spring, J.
     fn energy(&self, h: &Self::History, nf: &NormalOut) -> f64;
+    /// The spring of [`TangentialSpring`] and its overflow rule (truncate?), as the batched
+    /// pair pass computes it; `None` for no tangential force.
+    fn batch_rule(&self) -> Option<bool>;
+    /// The history as the spring's three numbers (zero without a spring).
+    fn spring(h: &Self::History) -> [f64; 3];
+    /// Sets the history from the spring's three numbers.
+    fn set_spring(h: &mut Self::History, s: [f64; 3]);
 }
 
 impl Tangential for Off {
@@ -180,6 +190,13 @@ impl Tangential for Off {
     fn energy(&self, _: &(), _: &NormalOut) -> f64 {
         0.0
     }
+    fn batch_rule(&self) -> Option<bool> {
+        None
+    }
+    fn spring(_: &()) -> [f64; 3] {
+        [0.0; 3]
+    }
+    fn set_spring(_: &mut (), _: [f64; 3]) {}
 }
 
 /// Tangential spring S with history, kept in the current tangent plane (projected and rescaled to its
@@ -229,10 +246,23 @@ impl Tangential for TangentialSpring {
     fn energy(&self, s: &V3, nf: &NormalOut) -> f64 {
         0.5 * nf.k_t * s.norm_squared()
     }
+    fn batch_rule(&self) -> Option<bool> {
+        Some(self.overflow == Overflow::Truncate)
+    }
+    #[inline(always)]
+    fn spring(s: &V3) -> [f64; 3] {
+        [s.x, s.y, s.z]
+    }
+    #[inline(always)]
+    fn set_spring(s: &mut V3, v: [f64; 3]) {
+        *s = V3::new(v[0], v[1], v[2]);
+    }
 }
 
 /// A rolling-resistance law: torque on p.
 pub trait Rolling: Copy + Send + Sync + 'static {
+    /// No rolling resistance ([`Off`]).
+    const OFF: bool = false;
     /// Per-contact history.
     type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Rolling torque on p (minus it acts on n).
@@ -242,6 +272,7 @@ pub trait Rolling: Copy + Send + Sync + 'static {
 }
 
 impl Rolling for Off {
+    const OFF: bool = true;
     type History = ();
     #[inline(always)]
     fn torque(&self, _: &Geom, _: &NormalOut, _: &mut (), _: &PairParams) -> V3 {
@@ -283,6 +314,8 @@ impl Rolling for RollingSpring {
 
 /// A twisting-resistance law: torque on p about n.
 pub trait Twisting: Copy + Send + Sync + 'static {
+    /// No twisting resistance ([`Off`]).
+    const OFF: bool = false;
     /// Per-contact history.
     type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Twisting torque on p (minus it acts on n).
@@ -292,6 +325,7 @@ pub trait Twisting: Copy + Send + Sync + 'static {
 }
 
 impl Twisting for Off {
+    const OFF: bool = true;
     type History = ();
     #[inline(always)]
     fn torque(&self, _: &Geom, _: &NormalOut, _: &mut (), _: &PairParams) -> V3 {

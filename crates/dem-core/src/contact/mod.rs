@@ -4,6 +4,7 @@
 //! friction pays neither for its history nor for its arithmetic: the kernel is monomorphised once
 //! per combination and chosen once per scene (`kernel::build`).
 
+mod batch;
 pub(crate) mod kernel;
 mod laws;
 

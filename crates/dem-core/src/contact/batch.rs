@@ -1,0 +1,284 @@
+//! The pair pass of the commonest law set (Hooke normal force, a tangential spring or none, no
+//! rolling or twisting resistance, no hybrid rule) in batches the compiler vectorises.
+//!
+//! The scalar pass evaluates each pair's contact in a chain of dependent square roots, divisions
+//! and branches; one contact runs little faster than its latency allows. Here a block's pairs
+//! within reach are first gathered, one lane each, into arrays of `LANES` numbers per quantity
+//! (the pairs out of reach are settled on the way, as in the scalar pass); then one straight
+//! loop without branches computes every lane's contact (both the whole-step and the window
+//! force, chosen by a select), which the compiler turns into vector code (four or eight lanes
+//! under AVX2 or AVX-512, detected at run time); then the results are scattered into the block
+//! sums in entry order. Every operation is the scalar pass's, in its order, and IEEE arithmetic
+//! rounds each one alike in a vector lane and in a scalar register, so the results are
+//! bit-identical to the scalar pass's (tests/batched_pairs.rs checks it).
+
+use crate::state::V3;
+
+/// Lanes per batch: 64 pairs of 33 numbers fill about 17 KiB, within L1.
+pub(super) const LANES: usize = 64;
+
+/// Inputs and results of one batch, a quantity per array.
+pub(super) struct Batch {
+    /// Lanes filled.
+    pub len: usize,
+    /// Entry (within the block), particle i, particle j of each lane.
+    pub kk: [u32; LANES],
+    pub i: [u32; LANES],
+    pub j: [u32; LANES],
+    /// r_i - r_j (image-corrected) and its square.
+    pub d: [[f64; LANES]; 3],
+    pub r2: [f64; LANES],
+    /// Radii and masses.
+    pub ri: [f64; LANES],
+    pub rj: [f64; LANES],
+    pub mi: [f64; LANES],
+    pub mj: [f64; LANES],
+    /// v_i - v_j, w_i, w_j (the dashpot velocities).
+    pub dv: [[f64; LANES]; 3],
+    pub wi: [[f64; LANES]; 3],
+    pub wj: [[f64; LANES]; 3],
+    /// The tangential spring: read, and written back.
+    pub s: [[f64; LANES]; 3],
+    /// Pair parameters.
+    pub k_n: [f64; LANES],
+    pub k_t: [f64; LANES],
+    pub damp: [f64; LANES],
+    pub ct: [f64; LANES],
+    pub mu_s: [f64; LANES],
+    /// Results: force on i, torques on i and j, overlap, and whether the pair is in contact.
+    pub f: [[f64; LANES]; 3],
+    pub tp: [[f64; LANES]; 3],
+    pub tn: [[f64; LANES]; 3],
+    pub x: [f64; LANES],
+    pub ok: [bool; LANES],
+}
+
+impl Batch {
+    /// An empty batch, boxed (it is too large for a comfortable stack frame).
+    pub fn new() -> Box<Batch> {
+        let z = [0.0; LANES];
+        let z3 = [z; 3];
+        Box::new(Batch {
+            len: 0,
+            kk: [0; LANES],
+            i: [0; LANES],
+            j: [0; LANES],
+            d: z3,
+            r2: [1.0; LANES],
+            ri: z,
+            rj: z,
+            mi: [1.0; LANES],
+            mj: [1.0; LANES],
+            dv: z3,
+            wi: z3,
+            wj: z3,
+            s: z3,
+            k_n: z,
+            k_t: z,
+            damp: z,
+            ct: z,
+            mu_s: z,
+            f: z3,
+            tp: z3,
+            tn: z3,
+            x: z,
+            ok: [false; LANES],
+        })
+    }
+}
+
+/// The vector width the machine offers, checked once.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Width {
+    Base,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+fn width() -> Width {
+    static W: std::sync::OnceLock<Width> = std::sync::OnceLock::new();
+    *W.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Width::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Width::Avx2;
+            }
+        }
+        Width::Base
+    })
+}
+
+/// Every lane's contact (all `LANES`; the lanes past `len` hold harmless numbers). `FRICTION`:
+/// the tangential spring is on; `TRUNCATE`: on overflow it is truncated to the Coulomb limit
+/// (else reset to zero).
+pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+    match width() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the machine has the feature (checked at run time).
+        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE>(b, dt) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: likewise.
+        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE>(b, dt) },
+        Width::Base => lanes::<FRICTION, TRUNCATE>(b, dt),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE>(b, dt)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE>(b, dt)
+}
+
+/// The scalar pass's `pair_geom`, `contact`, `Hooke::force`/`window` and
+/// `TangentialSpring::force`, written per lane with selects for branches.
+#[inline(always)]
+fn lanes<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+    for k in 0..LANES {
+        let (dx, dy, dz) = (b.d[0][k], b.d[1][k], b.d[2][k]);
+        let r2 = b.r2[k];
+        let (ri, rj) = (b.ri[k], b.rj[k]);
+        // geometry
+        let dist = r2.sqrt();
+        let inv = dist * (1.0 / r2);
+        let pos = dist > 0.0;
+        let nx = if pos { dx * inv } else { 0.0 };
+        let ny = if pos { dy * inv } else { 0.0 };
+        let nz = if pos { dz * inv } else { 1.0 };
+        let x = (ri + rj) - dist;
+        let lp = ri - 0.5 * x;
+        let ln = rj - 0.5 * x;
+        let (mi, mj) = (b.mi[k], b.mj[k]);
+        let mu = mi * mj / (mi + mj);
+        // u = dv + (n x w_i) l_p + (n x w_j) l_n
+        let (wix, wiy, wiz) = (b.wi[0][k], b.wi[1][k], b.wi[2][k]);
+        let (wjx, wjy, wjz) = (b.wj[0][k], b.wj[1][k], b.wj[2][k]);
+        let ux = (b.dv[0][k] + (ny * wiz - nz * wiy) * lp) + (ny * wjz - nz * wjy) * ln;
+        let uy = (b.dv[1][k] + (nz * wix - nx * wiz) * lp) + (nz * wjx - nx * wjz) * ln;
+        let uz = (b.dv[2][k] + (nx * wiy - ny * wix) * lp) + (nx * wjy - ny * wjx) * ln;
+        let vn = (ux * nx + uy * ny) + uz * nz;
+        let x0 = x + 0.5 * vn * dt;
+        let x1 = x - 0.5 * vn * dt;
+        let full = x0 >= 0.0 && x1 >= 0.0 && x > 0.0;
+        let ok = full || (x0.max(x1) > 0.0 && dt > 0.0);
+        // normal force: the whole step's, or the window's (Normal::window for Hooke)
+        let (k_n, damp) = (b.k_n[k], b.damp[k]);
+        let c_n = damp * mu.sqrt();
+        let f_full = k_n * x - c_n * vn;
+        let (a, bb) = (x0.max(0.0), x1.max(0.0));
+        let f_el = (0.5 * k_n * bb * bb - 0.5 * k_n * a * a) / (x1 - x0);
+        let f_d = (c_n * bb - c_n * a) / dt;
+        let fnorm = if full { f_full } else { f_el + f_d };
+        // tangential spring
+        let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
+        if FRICTION {
+            let utx = ux - nx * vn;
+            let uty = uy - ny * vn;
+            let utz = uz - nz * vn;
+            let (sx, sy, sz) = (b.s[0][k], b.s[1][k], b.s[2][k]);
+            // into_plane
+            let len2 = (sx * sx + sy * sy) + sz * sz;
+            let sd = (sx * nx + sy * ny) + sz * nz;
+            let (px, py, pz) = (sx - nx * sd, sy - ny * sd, sz - nz * sd);
+            let lp2 = (px * px + py * py) + pz * pz;
+            let sc = (len2 / lp2).sqrt();
+            let keep = len2 == 0.0;
+            let live = lp2 > 0.0;
+            let rx = if keep {
+                sx
+            } else if live {
+                px * sc
+            } else {
+                0.0
+            };
+            let ry = if keep {
+                sy
+            } else if live {
+                py * sc
+            } else {
+                0.0
+            };
+            let rz = if keep {
+                sz
+            } else if live {
+                pz * sc
+            } else {
+                0.0
+            };
+            let (mut qx, mut qy, mut qz) = (rx + utx * dt, ry + uty * dt, rz + utz * dt);
+            let k_t = b.k_t[k];
+            let c_t = b.ct[k] * c_n;
+            fx = -qx * k_t - utx * c_t;
+            fy = -qy * k_t - uty * c_t;
+            fz = -qz * k_t - utz * c_t;
+            let fc = b.mu_s[k] * fnorm.max(0.0);
+            let f2 = (fx * fx + fy * fy) + fz * fz;
+            let over = f2 > fc * fc;
+            let scale = fc / f2.sqrt();
+            fx = if over { fx * scale } else { fx };
+            fy = if over { fy * scale } else { fy };
+            fz = if over { fz * scale } else { fz };
+            let inv_kt = -1.0 / k_t;
+            let cut = TRUNCATE && k_t > 0.0;
+            qx = if over {
+                if cut {
+                    (fx + utx * c_t) * inv_kt
+                } else {
+                    0.0
+                }
+            } else {
+                qx
+            };
+            qy = if over {
+                if cut {
+                    (fy + uty * c_t) * inv_kt
+                } else {
+                    0.0
+                }
+            } else {
+                qy
+            };
+            qz = if over {
+                if cut {
+                    (fz + utz * c_t) * inv_kt
+                } else {
+                    0.0
+                }
+            } else {
+                qz
+            };
+            b.s[0][k] = qx;
+            b.s[1][k] = qy;
+            b.s[2][k] = qz;
+        }
+        // totals: F = n F_N + F_T; M_i = 0 - l_p (n x F_T), M_j = -0 - l_n (n x F_T)
+        let (cx, cy, cz) = (ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx);
+        b.f[0][k] = nx * fnorm + fx;
+        b.f[1][k] = ny * fnorm + fy;
+        b.f[2][k] = nz * fnorm + fz;
+        b.tp[0][k] = 0.0 - cx * lp;
+        b.tp[1][k] = 0.0 - cy * lp;
+        b.tp[2][k] = 0.0 - cz * lp;
+        b.tn[0][k] = -0.0 - cx * ln;
+        b.tn[1][k] = -0.0 - cy * ln;
+        b.tn[2][k] = -0.0 - cz * ln;
+        b.x[k] = x;
+        b.ok[k] = ok;
+    }
+}
+
+/// A lane's results as the scalar pass's record.
+#[inline(always)]
+pub(super) fn out(b: &Batch, k: usize) -> (V3, V3, V3) {
+    (V3::new(b.f[0][k], b.f[1][k], b.f[2][k]), V3::new(b.tp[0][k], b.tp[1][k], b.tp[2][k]), V3::new(b.tn[0][k], b.tn[1][k], b.tn[2][k]))
+}

@@ -1,0 +1,120 @@
+//! The batched pair pass (Hooke, tangential spring or none, no rolling or twisting resistance)
+//! gives bit-for-bit the scalar pass's results: every position, velocity and spin, after
+//! thousands of steps of collisions, lasting contacts and Coulomb overflows, for each overflow
+//! rule, with and without friction, in a periodic box, with two materials of different laws, and
+//! with particles removed between neighbour builds. One differing bit anywhere fails the test.
+
+use dem_suite::{bits, sim};
+
+/// Two streams of polydisperse spheres of two materials colliding head-on above a floor and
+/// between side walls; `extra` goes into `[simulation]`, `fric` into both materials.
+fn streams(extra: &str, fric: &str, domain: &str, walls: &str) -> String {
+    format!(
+        r#"
+[simulation]
+duration = 1.0
+gravity = [0.0, 0.0, -9.81]
+seed = 5
+{extra}
+{domain}
+
+[[material]]
+name = "a"
+density = 2500.0
+stiffness = 2000.0
+restitution = 0.5
+tangential-damping = 0.5
+{fric}
+
+[[material]]
+name = "b"
+density = 1500.0
+stiffness = 3000.0
+restitution = 0.8
+{fric}
+
+[[particles]]
+material = "a"
+radius = {{ min = 0.3e-3, max = 0.7e-3 }}
+random = {{ region = {{ box = {{ min = [0.0, 0.0, 0.001], max = [0.015, 0.015, 0.012] }} }}, count = 700 }}
+velocity = [0.3, 0.0, 1.5]
+
+[[particles]]
+material = "b"
+radius = {{ min = 0.3e-3, max = 0.7e-3 }}
+random = {{ region = {{ box = {{ min = [0.0, 0.0, 0.0122], max = [0.015, 0.015, 0.024] }} }}, count = 700 }}
+velocity = [-0.3, 0.0, -1.5]
+{walls}
+"#
+    )
+}
+
+const BOX: &str = r#"
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+[[wall]]
+type = "plane"
+orient = [1.0, 0.0, 0.0]
+[[wall]]
+type = "plane"
+origin = [0.015, 0.0, 0.0]
+orient = [-1.0, 0.0, 0.0]
+"#;
+
+/// Runs the scene with the batched and with the scalar pass; returns the contacts seen.
+fn agree(text: &str, steps: u64) -> u64 {
+    let run = |batched: bool| {
+        let mut s = sim(text);
+        s.set_batched_pairs(batched);
+        let mut contacts = 0;
+        for _ in 0..10 {
+            s.steps(steps / 10).unwrap();
+            contacts += s.observe().contacts;
+        }
+        (bits(&s), contacts, s.kernel_name())
+    };
+    let (a, ca, name) = run(true);
+    let (b, cb, _) = run(false);
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    println!("{name}: {ca} contacts sampled, {differing} of {} numbers differ", a.len());
+    assert_eq!(a.len(), b.len());
+    assert_eq!(differing, 0, "{name}: the batched pair pass differs from the scalar one");
+    assert_eq!(ca, cb);
+    ca
+}
+
+#[test]
+fn friction_with_truncation_agrees_bit_for_bit() {
+    let c = agree(&streams("", "friction = 0.5", "", BOX), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+#[test]
+fn friction_with_reset_agrees_bit_for_bit() {
+    let c = agree(&streams("friction-overflow = \"reset\"", "friction = 0.3", "", BOX), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+#[test]
+fn frictionless_periodic_box_agrees_bit_for_bit() {
+    let domain = "[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [0.015, 0.015, 0.03]\nperiodic = [true, true, false]";
+    let floor = "[[wall]]\ntype = \"plane\"\norient = [0.0, 0.0, 1.0]\n";
+    let c = agree(&streams("", "", domain, floor), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+#[test]
+fn removals_between_list_builds_agree_bit_for_bit() {
+    // a destroying side plane, which the lower stream drifts into: grains are removed while the
+    // neighbour list still holds them
+    let walls = format!("{BOX}[[wall]]\ntype = \"plane\"\norigin = [0.0135, 0.0, 0.0]\norient = [-1.0, 0.0, 0.0]\nrestitution = -1.0\n");
+    let text = streams("", "friction = 0.5", "", &walls);
+    let c = agree(&text, 15000);
+    let mut s = sim(&text);
+    s.steps(15000).unwrap();
+    let left = s.observe().particles;
+    println!("{left} of 1400 particles left");
+    assert!(left < 1400, "the destroying floor must remove grains");
+    assert!(c > 300, "the streams must collide");
+}
