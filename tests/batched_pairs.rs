@@ -1,8 +1,9 @@
-//! The batched pair pass (Hooke, tangential spring or none, no rolling or twisting resistance)
-//! gives bit-for-bit the scalar pass's results: every position, velocity and spin, after
-//! thousands of steps of collisions, lasting contacts and Coulomb overflows, for each overflow
-//! rule, with and without friction, in a periodic box, with two materials of different laws, and
-//! with particles removed between neighbour builds. One differing bit anywhere fails the test.
+//! The batched pair pass (Hooke, tangential spring or none, rolling spring or none, no twisting
+//! resistance) gives bit-for-bit the scalar pass's results: every position, velocity and spin,
+//! after thousands of steps of collisions, lasting contacts and Coulomb overflows, for each
+//! overflow rule, with and without friction and rolling resistance, in a periodic box, with two
+//! materials of different laws, and with particles removed between neighbour builds. One
+//! differing bit anywhere fails the test.
 
 use dem_suite::{bits, sim};
 
@@ -93,6 +94,12 @@ fn friction_with_truncation_agrees_bit_for_bit() {
 #[test]
 fn friction_with_reset_agrees_bit_for_bit() {
     let c = agree(&streams("friction-overflow = \"reset\"", "friction = 0.3", "", BOX), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+#[test]
+fn rolling_resistance_agrees_bit_for_bit() {
+    let c = agree(&streams("", "friction = 0.5\nrolling-friction = 0.1", "", BOX), 15000);
     assert!(c > 300, "the streams must collide and pile up");
 }
 

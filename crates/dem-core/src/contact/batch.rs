@@ -1,5 +1,6 @@
-//! The pair pass of the commonest law set (Hooke normal force, a tangential spring or none, no
-//! rolling or twisting resistance, no hybrid rule) in batches the compiler vectorises.
+//! The pair pass of the commonest law sets (Hooke normal force, a tangential spring or none, a
+//! rolling spring or none, no twisting resistance, no hybrid rule) in batches the compiler
+//! vectorises.
 //!
 //! The scalar pass evaluates each pair's contact in a chain of dependent square roots, divisions
 //! and branches; one contact runs little faster than its latency allows. Here a block's pairs
@@ -37,14 +38,16 @@ pub(super) struct Batch {
     pub dv: [[f64; LANES]; 3],
     pub wi: [[f64; LANES]; 3],
     pub wj: [[f64; LANES]; 3],
-    /// The tangential spring: read, and written back.
+    /// The tangential and rolling springs: read, and written back.
     pub s: [[f64; LANES]; 3],
+    pub th: [[f64; LANES]; 3],
     /// Pair parameters.
     pub k_n: [f64; LANES],
     pub k_t: [f64; LANES],
     pub damp: [f64; LANES],
     pub ct: [f64; LANES],
     pub mu_s: [f64; LANES],
+    pub mu_r: [f64; LANES],
     /// Results: force on i, torques on i and j, overlap, and whether the pair is in contact.
     pub f: [[f64; LANES]; 3],
     pub tp: [[f64; LANES]; 3],
@@ -73,11 +76,13 @@ impl Batch {
             wi: z3,
             wj: z3,
             s: z3,
+            th: z3,
             k_n: z,
             k_t: z,
             damp: z,
             ct: z,
             mu_s: z,
+            mu_r: z,
             f: z3,
             tp: z3,
             tn: z3,
@@ -115,35 +120,71 @@ fn width() -> Width {
 
 /// Every lane's contact (all `LANES`; the lanes past `len` hold harmless numbers). `FRICTION`:
 /// the tangential spring is on; `TRUNCATE`: on overflow it is truncated to the Coulomb limit
-/// (else reset to zero).
-pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+/// (else reset to zero); `ROLL`: the rolling spring is on.
+pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
     match width() {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the machine has the feature (checked at run time).
-        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE>(b, dt) },
+        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE, ROLL>(b, dt) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: likewise.
-        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE>(b, dt) },
-        Width::Base => lanes::<FRICTION, TRUNCATE>(b, dt),
+        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE, ROLL>(b, dt) },
+        Width::Base => lanes::<FRICTION, TRUNCATE, ROLL>(b, dt),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE>(b, dt)
+fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL>(b, dt)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE>(b, dt)
+fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL>(b, dt)
 }
 
-/// The scalar pass's `pair_geom`, `contact`, `Hooke::force`/`window` and
-/// `TangentialSpring::force`, written per lane with selects for branches.
+/// `into_plane` of the scalar laws: (x, y, z) turned into the plane normal to n, its length kept.
 #[inline(always)]
-fn lanes<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
+fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f64) {
+    let len2 = (x * x + y * y) + z * z;
+    let sd = (x * nx + y * ny) + z * nz;
+    let (px, py, pz) = (x - nx * sd, y - ny * sd, z - nz * sd);
+    let lp2 = (px * px + py * py) + pz * pz;
+    let sc = (len2 / lp2).sqrt();
+    let keep = len2 == 0.0;
+    let live = lp2 > 0.0;
+    (
+        if keep {
+            x
+        } else if live {
+            px * sc
+        } else {
+            0.0
+        },
+        if keep {
+            y
+        } else if live {
+            py * sc
+        } else {
+            0.0
+        },
+        if keep {
+            z
+        } else if live {
+            pz * sc
+        } else {
+            0.0
+        },
+    )
+}
+
+/// The scalar pass's `pair_geom`, `contact`, `Hooke::force`/`window`,
+/// `TangentialSpring::force` and `RollingSpring::torque`, written per lane with selects for
+/// branches.
+#[inline(always)]
+fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
     for k in 0..LANES {
         let (dx, dy, dz) = (b.d[0][k], b.d[1][k], b.d[2][k]);
         let r2 = b.r2[k];
@@ -186,35 +227,7 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
             let uty = uy - ny * vn;
             let utz = uz - nz * vn;
             let (sx, sy, sz) = (b.s[0][k], b.s[1][k], b.s[2][k]);
-            // into_plane
-            let len2 = (sx * sx + sy * sy) + sz * sz;
-            let sd = (sx * nx + sy * ny) + sz * nz;
-            let (px, py, pz) = (sx - nx * sd, sy - ny * sd, sz - nz * sd);
-            let lp2 = (px * px + py * py) + pz * pz;
-            let sc = (len2 / lp2).sqrt();
-            let keep = len2 == 0.0;
-            let live = lp2 > 0.0;
-            let rx = if keep {
-                sx
-            } else if live {
-                px * sc
-            } else {
-                0.0
-            };
-            let ry = if keep {
-                sy
-            } else if live {
-                py * sc
-            } else {
-                0.0
-            };
-            let rz = if keep {
-                sz
-            } else if live {
-                pz * sc
-            } else {
-                0.0
-            };
+            let (rx, ry, rz) = into_plane(sx, sy, sz, nx, ny, nz);
             let (mut qx, mut qy, mut qz) = (rx + utx * dt, ry + uty * dt, rz + utz * dt);
             let k_t = b.k_t[k];
             let c_t = b.ct[k] * c_n;
@@ -261,17 +274,69 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool>(b: &mut Batch, dt: f64) {
             b.s[1][k] = qy;
             b.s[2][k] = qz;
         }
-        // totals: F = n F_N + F_T; M_i = 0 - l_p (n x F_T), M_j = -0 - l_n (n x F_T)
+        // rolling spring (the twisting torque, off, adds zero)
+        let (mut mx, mut my, mut mz) = (0.0, 0.0, 0.0);
+        if ROLL {
+            let r_eff = ri * rj / (ri + rj);
+            let (wrx, wry, wrz) = (wix - wjx, wiy - wjy, wiz - wjz);
+            let wd = (wrx * nx + wry * ny) + wrz * nz;
+            let (pwx, pwy, pwz) = (wrx - nx * wd, wry - ny * wd, wrz - nz * wd);
+            let (rx, ry, rz) = into_plane(b.th[0][k], b.th[1][k], b.th[2][k], nx, ny, nz);
+            let (tx, ty, tz) = (rx + pwx * dt, ry + pwy * dt, rz + pwz * dt);
+            let mu_r = b.mu_r[k];
+            let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_n;
+            mx = -tx * k_r;
+            my = -ty * k_r;
+            mz = -tz * k_r;
+            let mc = mu_r * r_eff * fnorm.max(0.0);
+            let m2 = (mx * mx + my * my) + mz * mz;
+            let over = m2 > mc * mc;
+            let scale = mc / m2.sqrt();
+            mx = if over { mx * scale } else { mx };
+            my = if over { my * scale } else { my };
+            mz = if over { mz * scale } else { mz };
+            let inv_kr = -1.0 / k_r;
+            let cut = k_r > 0.0;
+            b.th[0][k] = if over {
+                if cut {
+                    mx * inv_kr
+                } else {
+                    0.0
+                }
+            } else {
+                tx
+            };
+            b.th[1][k] = if over {
+                if cut {
+                    my * inv_kr
+                } else {
+                    0.0
+                }
+            } else {
+                ty
+            };
+            b.th[2][k] = if over {
+                if cut {
+                    mz * inv_kr
+                } else {
+                    0.0
+                }
+            } else {
+                tz
+            };
+        }
+        let (mx, my, mz) = (mx + 0.0, my + 0.0, mz + 0.0);
+        // totals: F = n F_N + F_T; M_i = M - l_p (n x F_T), M_j = -M - l_n (n x F_T)
         let (cx, cy, cz) = (ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx);
         b.f[0][k] = nx * fnorm + fx;
         b.f[1][k] = ny * fnorm + fy;
         b.f[2][k] = nz * fnorm + fz;
-        b.tp[0][k] = 0.0 - cx * lp;
-        b.tp[1][k] = 0.0 - cy * lp;
-        b.tp[2][k] = 0.0 - cz * lp;
-        b.tn[0][k] = -0.0 - cx * ln;
-        b.tn[1][k] = -0.0 - cy * ln;
-        b.tn[2][k] = -0.0 - cz * ln;
+        b.tp[0][k] = mx - cx * lp;
+        b.tp[1][k] = my - cy * lp;
+        b.tp[2][k] = mz - cz * lp;
+        b.tn[0][k] = -mx - cx * ln;
+        b.tn[1][k] = -my - cy * ln;
+        b.tn[2][k] = -mz - cz * ln;
         b.x[k] = x;
         b.ok[k] = ok;
     }

@@ -416,7 +416,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke, a
-    /// tangential spring or none, no rolling or twisting resistance, no hybrid rule): the same
+    /// tangential spring or none, a rolling spring or none, no twisting resistance, no hybrid
+    /// rule): the same
     /// results as [`Self::pair_block`], bit for bit.
     #[allow(clippy::too_many_arguments)]
     fn pair_block_batched<const INERT: bool, const FRICTION: bool, const TRUNCATE: bool>(
@@ -457,13 +458,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                     keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
                 }
                 let l = b.len;
-                let s = T::spring(&sink.h[kk].0);
+                let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
                 sink.h[kk] = Default::default();
                 sink.t[kk] = false;
                 (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
                 for a in 0..3 {
                     b.d[a][l] = d[a];
                     b.s[a][l] = s[a];
+                    b.th[a][l] = th[a];
                 }
                 b.r2[l] = r2;
                 b.len = l + keep as usize;
@@ -541,9 +543,13 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             }
             (b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (ctx.radius[i], ctx.radius[j], ctx.mass[i], ctx.mass[j]);
             let p = ctx.table.get(ctx.material[i], ctx.material[j]);
-            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s);
+            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
         }
-        batch::compute::<FRICTION, TRUNCATE>(b, ctx.dt);
+        if R::SPRING {
+            batch::compute::<FRICTION, TRUNCATE, true>(b, ctx.dt);
+        } else {
+            batch::compute::<FRICTION, TRUNCATE, false>(b, ctx.dt);
+        }
         let (c0, c1) = (self.c0, self.c1);
         for k in 0..b.len {
             let (kk, i, j) = (b.kk[k] as usize, b.i[k] as usize, b.j[k] as usize);
@@ -564,6 +570,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
                 self.t[kk] = true;
             }
             T::set_spring(&mut self.h[kk].0, [b.s[0][k], b.s[1][k], b.s[2][k]]);
+            R::set_spring(&mut self.h[kk].1, [b.th[0][k], b.th[1][k], b.th[2][k]]);
         }
         b.len = 0;
     }
@@ -596,7 +603,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .collect();
         let k = self.laws;
         // the batched pass where it covers the laws (decided at compile time but for the rule)
-        let batched = N::HOOKE && R::OFF && W::OFF && k.hybrid.is_none() && self.batch;
+        let batched = N::HOOKE && W::OFF && k.hybrid.is_none() && self.batch;
         let rule = k.tan.batch_rule();
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
             (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),

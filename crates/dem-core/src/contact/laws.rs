@@ -263,6 +263,14 @@ impl Tangential for TangentialSpring {
 pub trait Rolling: Copy + Send + Sync + 'static {
     /// No rolling resistance ([`Off`]).
     const OFF: bool = false;
+    /// The spring of [`RollingSpring`], which the batched pair pass computes.
+    const SPRING: bool = false;
+    /// The history as the spring's three numbers (zero without a spring).
+    fn spring(_: &Self::History) -> [f64; 3] {
+        [0.0; 3]
+    }
+    /// Sets the history from the spring's three numbers.
+    fn set_spring(_: &mut Self::History, _: [f64; 3]) {}
     /// Per-contact history.
     type History: Default + Copy + Send + Sync + std::fmt::Debug + Flat;
     /// Rolling torque on p (minus it acts on n).
@@ -293,6 +301,15 @@ pub struct RollingSpring;
 
 impl Rolling for RollingSpring {
     type History = V3;
+    const SPRING: bool = true;
+    #[inline(always)]
+    fn spring(s: &V3) -> [f64; 3] {
+        [s.x, s.y, s.z]
+    }
+    #[inline(always)]
+    fn set_spring(s: &mut V3, v: [f64; 3]) {
+        *s = V3::new(v[0], v[1], v[2]);
+    }
     #[inline(always)]
     fn torque(&self, g: &Geom, nf: &NormalOut, th: &mut V3, p: &PairParams) -> V3 {
         let w_perp = g.w_rel - g.n * g.w_rel.dot(&g.n);
