@@ -1,5 +1,5 @@
-//! The batched pair pass (Hooke, tangential spring or none, rolling spring or none, no twisting
-//! resistance) gives bit-for-bit the scalar pass's results: every position, velocity and spin,
+//! The batched pair pass (Hooke or Hertz, tangential spring or none, rolling spring or none, no
+//! twisting resistance) gives bit-for-bit the scalar pass's results: every position, velocity and spin,
 //! after thousands of steps of collisions, lasting contacts and Coulomb overflows, for each
 //! overflow rule, with and without friction and rolling resistance, in a periodic box, with two
 //! materials of different laws, and with particles removed between neighbour builds. One
@@ -100,6 +100,24 @@ fn friction_with_reset_agrees_bit_for_bit() {
 #[test]
 fn rolling_resistance_agrees_bit_for_bit() {
     let c = agree(&streams("", "friction = 0.5\nrolling-friction = 0.1", "", BOX), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+/// Hertz contacts instead of Hooke's (the stiffness keys replaced by elastic moduli).
+fn hertz(text: &str) -> String {
+    text.replace("stiffness = 2000.0", "normal = \"hertz\"\nyoung-modulus = 2.0e6\npoisson-ratio = 0.3")
+        .replace("stiffness = 3000.0", "normal = \"hertz\"\nyoung-modulus = 3.0e6\npoisson-ratio = 0.25")
+}
+
+#[test]
+fn hertz_with_friction_and_rolling_agrees_bit_for_bit() {
+    let c = agree(&hertz(&streams("", "friction = 0.5\nrolling-friction = 0.1", "", BOX)), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
+}
+
+#[test]
+fn hertz_frictionless_agrees_bit_for_bit() {
+    let c = agree(&hertz(&streams("", "", "", BOX)), 15000);
     assert!(c > 300, "the streams must collide and pile up");
 }
 

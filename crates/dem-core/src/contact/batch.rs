@@ -1,6 +1,6 @@
-//! The pair pass of the commonest law sets (Hooke normal force, a tangential spring or none, a
-//! rolling spring or none, no twisting resistance, no hybrid rule) in batches the compiler
-//! vectorises.
+//! The pair pass of the commonest law sets (Hooke or Hertz normal force, a tangential spring or
+//! none, a rolling spring or none, no twisting resistance, no hybrid rule) in batches the
+//! compiler vectorises.
 //!
 //! The scalar pass evaluates each pair's contact in a chain of dependent square roots, divisions
 //! and branches; one contact runs little faster than its latency allows. Here a block's pairs
@@ -120,29 +120,30 @@ fn width() -> Width {
 
 /// Every lane's contact (all `LANES`; the lanes past `len` hold harmless numbers). `FRICTION`:
 /// the tangential spring is on; `TRUNCATE`: on overflow it is truncated to the Coulomb limit
-/// (else reset to zero); `ROLL`: the rolling spring is on.
-pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
+/// (else reset to zero); `ROLL`: the rolling spring is on; `HERTZ`: the normal law is Hertz's
+/// (else Hooke's).
+pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
     match width() {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the machine has the feature (checked at run time).
-        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE, ROLL>(b, dt) },
+        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: likewise.
-        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE, ROLL>(b, dt) },
-        Width::Base => lanes::<FRICTION, TRUNCATE, ROLL>(b, dt),
+        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt) },
+        Width::Base => lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE, ROLL>(b, dt)
+fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE, ROLL>(b, dt)
+fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
 }
 
 /// `into_plane` of the scalar laws: (x, y, z) turned into the plane normal to n, its length kept.
@@ -180,11 +181,11 @@ fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f
     )
 }
 
-/// The scalar pass's `pair_geom`, `contact`, `Hooke::force`/`window`,
+/// The scalar pass's `pair_geom`, `contact`, `Hooke`'s or `Hertz`'s `force` and `window`,
 /// `TangentialSpring::force` and `RollingSpring::torque`, written per lane with selects for
 /// branches.
 #[inline(always)]
-fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut Batch, dt: f64) {
+fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
     for k in 0..LANES {
         let (dx, dy, dz) = (b.d[0][k], b.d[1][k], b.d[2][k]);
         let r2 = b.r2[k];
@@ -214,12 +215,27 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut B
         let ok = full || (x0.max(x1) > 0.0 && dt > 0.0);
         // normal force: the whole step's, or the window's (Normal::window for Hooke)
         let (k_n, damp) = (b.k_n[k], b.damp[k]);
-        let c_n = damp * mu.sqrt();
-        let f_full = k_n * x - c_n * vn;
         let (a, bb) = (x0.max(0.0), x1.max(0.0));
-        let f_el = (0.5 * k_n * bb * bb - 0.5 * k_n * a * a) / (x1 - x0);
-        let f_d = (c_n * bb - c_n * a) / dt;
-        let fnorm = if full { f_full } else { f_el + f_d };
+        // the total normal force, C_N, and the tangent stiffnesses k_T and dF/dx of the spring
+        let (fnorm, c_n, k_t, k_n_t) = if HERTZ {
+            let r_eff = ri * rj / (ri + rj);
+            // Hertz::force at the overlap (whole step) or at the window's mid-overlap
+            let xs = if full { x } else { 0.5 * a.max(bb) };
+            let ah = (r_eff * xs).sqrt();
+            let c_n = damp * (mu * ah).sqrt();
+            let f_full = k_n * ah * x - c_n * vn;
+            let energy = |y: f64| 0.4 * k_n * (r_eff * y).sqrt() * y * y;
+            let dissipation = |y: f64| 0.8 * damp * mu.sqrt() * (r_eff * y).sqrt().sqrt() * y;
+            let f_el = (energy(bb) - energy(a)) / (x1 - x0);
+            let f_d = (dissipation(bb) - dissipation(a)) / dt;
+            (if full { f_full } else { f_el + f_d }, c_n, b.k_t[k] * ah, 1.5 * k_n * ah)
+        } else {
+            let c_n = damp * mu.sqrt();
+            let f_full = k_n * x - c_n * vn;
+            let f_el = (0.5 * k_n * bb * bb - 0.5 * k_n * a * a) / (x1 - x0);
+            let f_d = (c_n * bb - c_n * a) / dt;
+            (if full { f_full } else { f_el + f_d }, c_n, b.k_t[k], k_n)
+        };
         // tangential spring
         let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
         if FRICTION {
@@ -229,7 +245,6 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut B
             let (sx, sy, sz) = (b.s[0][k], b.s[1][k], b.s[2][k]);
             let (rx, ry, rz) = into_plane(sx, sy, sz, nx, ny, nz);
             let (mut qx, mut qy, mut qz) = (rx + utx * dt, ry + uty * dt, rz + utz * dt);
-            let k_t = b.k_t[k];
             let c_t = b.ct[k] * c_n;
             fx = -qx * k_t - utx * c_t;
             fy = -qy * k_t - uty * c_t;
@@ -284,7 +299,7 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool>(b: &mut B
             let (rx, ry, rz) = into_plane(b.th[0][k], b.th[1][k], b.th[2][k], nx, ny, nz);
             let (tx, ty, tz) = (rx + pwx * dt, ry + pwy * dt, rz + pwz * dt);
             let mu_r = b.mu_r[k];
-            let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_n;
+            let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_n_t;
             mx = -tx * k_r;
             my = -ty * k_r;
             mz = -tz * k_r;

@@ -415,8 +415,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         deep
     }
 
-    /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke, a
-    /// tangential spring or none, a rolling spring or none, no twisting resistance, no hybrid
+    /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke or
+    /// Hertz, a tangential spring or none, a rolling spring or none, no twisting resistance, no hybrid
     /// rule): the same
     /// results as [`Self::pair_block`], bit for bit.
     #[allow(clippy::too_many_arguments)]
@@ -470,12 +470,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 b.r2[l] = r2;
                 b.len = l + keep as usize;
                 if b.len == LANES {
-                    sink.flush::<FRICTION, TRUNCATE>(ctx, &mut b);
+                    sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
                 }
             }
         }
         if b.len > 0 {
-            sink.flush::<FRICTION, TRUNCATE>(ctx, &mut b);
+            sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
         }
         deep
     }
@@ -531,7 +531,7 @@ struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
 impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
     /// Computes the batch's lanes and scatters them in entry order (so every sum is the scalar
     /// pass's, in its order); empties the batch.
-    fn flush<const FRICTION: bool, const TRUNCATE: bool>(&mut self, ctx: &ForceCtx, b: &mut Batch) {
+    fn flush<N: Normal, const FRICTION: bool, const TRUNCATE: bool>(&mut self, ctx: &ForceCtx, b: &mut Batch) {
         // the rest of the kept lanes' inputs (the gather took only what the reach test needs)
         for l in 0..b.len {
             let (i, j) = (b.i[l] as usize, b.j[l] as usize);
@@ -545,10 +545,11 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             let p = ctx.table.get(ctx.material[i], ctx.material[j]);
             (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
         }
-        if R::SPRING {
-            batch::compute::<FRICTION, TRUNCATE, true>(b, ctx.dt);
-        } else {
-            batch::compute::<FRICTION, TRUNCATE, false>(b, ctx.dt);
+        match (R::SPRING, N::HERTZ) {
+            (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false>(b, ctx.dt),
+            (true, false) => batch::compute::<FRICTION, TRUNCATE, true, false>(b, ctx.dt),
+            (false, true) => batch::compute::<FRICTION, TRUNCATE, false, true>(b, ctx.dt),
+            (true, true) => batch::compute::<FRICTION, TRUNCATE, true, true>(b, ctx.dt),
         }
         let (c0, c1) = (self.c0, self.c1);
         for k in 0..b.len {
@@ -603,7 +604,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .collect();
         let k = self.laws;
         // the batched pass where it covers the laws (decided at compile time but for the rule)
-        let batched = N::HOOKE && W::OFF && k.hybrid.is_none() && self.batch;
+        let batched = (N::HOOKE || N::HERTZ) && W::OFF && k.hybrid.is_none() && self.batch;
         let rule = k.tan.batch_rule();
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
             (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),

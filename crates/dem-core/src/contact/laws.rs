@@ -39,6 +39,8 @@ pub struct NormalOut {
 pub trait Normal: Copy + Send + Sync + 'static {
     /// The linear law, which the batched pair pass ([`super::batch`]) computes.
     const HOOKE: bool = false;
+    /// Hertz's law, which the batched pair pass computes too.
+    const HERTZ: bool = false;
     /// Normal force for overlap `x` and normal relative speed `vn` (negative while approaching).
     fn force(&self, x: f64, vn: f64, r_eff: f64, mu: f64, p: &PairParams) -> NormalOut;
     /// Elastic energy stored at overlap `x`, J.
@@ -94,6 +96,7 @@ impl Normal for Hooke {
 pub struct Hertz;
 
 impl Normal for Hertz {
+    const HERTZ: bool = true;
     #[inline(always)]
     fn force(&self, x: f64, vn: f64, r_eff: f64, mu: f64, p: &PairParams) -> NormalOut {
         let a = (r_eff * x).sqrt();
