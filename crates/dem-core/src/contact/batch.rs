@@ -146,6 +146,26 @@ fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, co
     lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
 }
 
+/// `if c { a } else { b }`, which the vectorised loop computes as a select.
+#[inline(always)]
+fn sel(c: bool, a: f64, b: f64) -> f64 {
+    if c {
+        a
+    } else {
+        b
+    }
+}
+
+/// A force or torque scaled down to length `limit` if longer (the Coulomb limit of the scalar
+/// laws, in their operations); also whether it was.
+#[inline(always)]
+fn clip(v: [f64; 3], limit: f64) -> ([f64; 3], bool) {
+    let v2 = (v[0] * v[0] + v[1] * v[1]) + v[2] * v[2];
+    let over = v2 > limit * limit;
+    let scale = limit / v2.sqrt();
+    (v.map(|c| sel(over, c * scale, c)), over)
+}
+
 /// `into_plane` of the scalar laws: (x, y, z) turned into the plane normal to n, its length kept.
 #[inline(always)]
 fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f64) {
@@ -156,29 +176,8 @@ fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f
     let sc = (len2 / lp2).sqrt();
     let keep = len2 == 0.0;
     let live = lp2 > 0.0;
-    (
-        if keep {
-            x
-        } else if live {
-            px * sc
-        } else {
-            0.0
-        },
-        if keep {
-            y
-        } else if live {
-            py * sc
-        } else {
-            0.0
-        },
-        if keep {
-            z
-        } else if live {
-            pz * sc
-        } else {
-            0.0
-        },
-    )
+    let pick = |c: f64, p: f64| sel(keep, c, sel(live, p * sc, 0.0));
+    (pick(x, px), pick(y, py), pick(z, pz))
 }
 
 /// The scalar pass's `pair_geom`, `contact`, `Hooke`'s or `Hertz`'s `force` and `window`,
@@ -237,109 +236,39 @@ fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HER
             (if full { f_full } else { f_el + f_d }, c_n, b.k_t[k], k_n)
         };
         // tangential spring
-        let (mut fx, mut fy, mut fz) = (0.0, 0.0, 0.0);
+        let mut ft = [0.0; 3];
         if FRICTION {
-            let utx = ux - nx * vn;
-            let uty = uy - ny * vn;
-            let utz = uz - nz * vn;
-            let (sx, sy, sz) = (b.s[0][k], b.s[1][k], b.s[2][k]);
-            let (rx, ry, rz) = into_plane(sx, sy, sz, nx, ny, nz);
-            let (mut qx, mut qy, mut qz) = (rx + utx * dt, ry + uty * dt, rz + utz * dt);
+            let ut = [ux - nx * vn, uy - ny * vn, uz - nz * vn];
+            let r = into_plane(b.s[0][k], b.s[1][k], b.s[2][k], nx, ny, nz);
+            let q = [r.0 + ut[0] * dt, r.1 + ut[1] * dt, r.2 + ut[2] * dt];
             let c_t = b.ct[k] * c_n;
-            fx = -qx * k_t - utx * c_t;
-            fy = -qy * k_t - uty * c_t;
-            fz = -qz * k_t - utz * c_t;
-            let fc = b.mu_s[k] * fnorm.max(0.0);
-            let f2 = (fx * fx + fy * fy) + fz * fz;
-            let over = f2 > fc * fc;
-            let scale = fc / f2.sqrt();
-            fx = if over { fx * scale } else { fx };
-            fy = if over { fy * scale } else { fy };
-            fz = if over { fz * scale } else { fz };
-            let inv_kt = -1.0 / k_t;
-            let cut = TRUNCATE && k_t > 0.0;
-            qx = if over {
-                if cut {
-                    (fx + utx * c_t) * inv_kt
-                } else {
-                    0.0
-                }
-            } else {
-                qx
-            };
-            qy = if over {
-                if cut {
-                    (fy + uty * c_t) * inv_kt
-                } else {
-                    0.0
-                }
-            } else {
-                qy
-            };
-            qz = if over {
-                if cut {
-                    (fz + utz * c_t) * inv_kt
-                } else {
-                    0.0
-                }
-            } else {
-                qz
-            };
-            b.s[0][k] = qx;
-            b.s[1][k] = qy;
-            b.s[2][k] = qz;
+            let over;
+            (ft, over) = clip([0, 1, 2].map(|a| -q[a] * k_t - ut[a] * c_t), b.mu_s[k] * fnorm.max(0.0));
+            let (inv_kt, cut) = (-1.0 / k_t, TRUNCATE && k_t > 0.0);
+            for a in 0..3 {
+                b.s[a][k] = sel(over, sel(cut, (ft[a] + ut[a] * c_t) * inv_kt, 0.0), q[a]);
+            }
         }
+        let [fx, fy, fz] = ft;
         // rolling spring (the twisting torque, off, adds zero)
-        let (mut mx, mut my, mut mz) = (0.0, 0.0, 0.0);
+        let mut m = [0.0; 3];
         if ROLL {
             let r_eff = ri * rj / (ri + rj);
             let (wrx, wry, wrz) = (wix - wjx, wiy - wjy, wiz - wjz);
             let wd = (wrx * nx + wry * ny) + wrz * nz;
-            let (pwx, pwy, pwz) = (wrx - nx * wd, wry - ny * wd, wrz - nz * wd);
-            let (rx, ry, rz) = into_plane(b.th[0][k], b.th[1][k], b.th[2][k], nx, ny, nz);
-            let (tx, ty, tz) = (rx + pwx * dt, ry + pwy * dt, rz + pwz * dt);
+            let pw = [wrx - nx * wd, wry - ny * wd, wrz - nz * wd];
+            let r = into_plane(b.th[0][k], b.th[1][k], b.th[2][k], nx, ny, nz);
+            let t = [r.0 + pw[0] * dt, r.1 + pw[1] * dt, r.2 + pw[2] * dt];
             let mu_r = b.mu_r[k];
             let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_n_t;
-            mx = -tx * k_r;
-            my = -ty * k_r;
-            mz = -tz * k_r;
-            let mc = mu_r * r_eff * fnorm.max(0.0);
-            let m2 = (mx * mx + my * my) + mz * mz;
-            let over = m2 > mc * mc;
-            let scale = mc / m2.sqrt();
-            mx = if over { mx * scale } else { mx };
-            my = if over { my * scale } else { my };
-            mz = if over { mz * scale } else { mz };
-            let inv_kr = -1.0 / k_r;
-            let cut = k_r > 0.0;
-            b.th[0][k] = if over {
-                if cut {
-                    mx * inv_kr
-                } else {
-                    0.0
-                }
-            } else {
-                tx
-            };
-            b.th[1][k] = if over {
-                if cut {
-                    my * inv_kr
-                } else {
-                    0.0
-                }
-            } else {
-                ty
-            };
-            b.th[2][k] = if over {
-                if cut {
-                    mz * inv_kr
-                } else {
-                    0.0
-                }
-            } else {
-                tz
-            };
+            let over;
+            (m, over) = clip(t.map(|c| -c * k_r), mu_r * r_eff * fnorm.max(0.0));
+            let (inv_kr, cut) = (-1.0 / k_r, k_r > 0.0);
+            for a in 0..3 {
+                b.th[a][k] = sel(over, sel(cut, m[a] * inv_kr, 0.0), t[a]);
+            }
         }
+        let [mx, my, mz] = m;
         let (mx, my, mz) = (mx + 0.0, my + 0.0, mz + 0.0);
         // totals: F = n F_N + F_T; M_i = M - l_p (n x F_T), M_j = -M - l_n (n x F_T)
         let (cx, cy, cz) = (ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx);
