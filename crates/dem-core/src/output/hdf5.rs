@@ -169,7 +169,11 @@ impl H5mdWriter {
         Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables, times: vec![] })
     }
 
-    /// Appends one frame (state and observables) and flushes the file.
+    /// Appends one frame (state and observables) and flushes the file. The values of every
+    /// series are written and flushed first, and only then the frame's `step` and `time`
+    /// entries (and flushed again): a reader counts a frame by its steps, so a run killed while
+    /// writing one leaves either the whole frame or no trace of it (a frame's steps written
+    /// before its values reached the disk read as a frame of zeros).
     pub fn write_frame(&mut self, sim: &Simulation, o: &Observables) -> Result<(), OutputError> {
         let err = |e: hdf5::Error| OutputError { path: self.path.clone(), message: e.to_string() };
         let k = self.frames;
@@ -179,12 +183,10 @@ impl H5mdWriter {
             let arr = Array3::from_shape_fn((1, n, 3), |(_, i, c)| data[i][c]);
             series.value.resize((k + 1, n, 3)).map_err(err)?;
             series.value.write_slice(&arr, s![k..k + 1, .., ..]).map_err(err)?;
-            append(series, k, sim.step_count, sim.time).map_err(err)?;
         }
         let flags = ndarray::Array2::from_shape_fn((1, n), |(_, i)| p.removed[i] as i8);
         self.removed.value.resize((k + 1, n)).map_err(err)?;
         self.removed.value.write_slice(&flags, s![k..k + 1, ..]).map_err(err)?;
-        append(&self.removed, k, sim.step_count, sim.time).map_err(err)?;
         let values = [
             o.kinetic,
             o.rotational,
@@ -201,6 +203,10 @@ impl H5mdWriter {
         for ((_, series), v) in self.observables.iter().zip(values) {
             series.value.resize(k + 1).map_err(err)?;
             series.value.write_slice(&[v], s![k..k + 1]).map_err(err)?;
+        }
+        self.file.flush().map_err(err)?;
+        let state = [&self.position, &self.velocity, &self.angular_velocity, &self.removed];
+        for series in state.into_iter().chain(self.observables.iter().map(|(_, s)| s)) {
             append(series, k, sim.step_count, sim.time).map_err(err)?;
         }
         self.frames += 1;
