@@ -416,9 +416,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 
     /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke or
-    /// Hertz, a tangential spring or none, a rolling spring or none, no twisting resistance, no hybrid
-    /// rule): the same
-    /// results as [`Self::pair_block`], bit for bit.
+    /// Hertz, a tangential spring or none, a rolling spring or none, no twisting resistance, no
+    /// hybrid rule): the same results as [`Self::pair_block`], bit for bit.
     #[allow(clippy::too_many_arguments)]
     fn pair_block_batched<const INERT: bool, const FRICTION: bool, const TRUNCATE: bool>(
         &self,

@@ -264,8 +264,6 @@ impl Tangential for TangentialSpring {
 
 /// A rolling-resistance law: torque on p.
 pub trait Rolling: Copy + Send + Sync + 'static {
-    /// No rolling resistance ([`Off`]).
-    const OFF: bool = false;
     /// The spring of [`RollingSpring`], which the batched pair pass computes.
     const SPRING: bool = false;
     /// The history as the spring's three numbers (zero without a spring).
@@ -283,7 +281,6 @@ pub trait Rolling: Copy + Send + Sync + 'static {
 }
 
 impl Rolling for Off {
-    const OFF: bool = true;
     type History = ();
     #[inline(always)]
     fn torque(&self, _: &Geom, _: &NormalOut, _: &mut (), _: &PairParams) -> V3 {
