@@ -231,8 +231,12 @@ fn impact_bed() -> Vec<Row> {
     );
     let run = |integrator: &str, f: f64| {
         best(|| {
+            let (integrator, sub) = match integrator {
+                "substep" => ("hybrid", "hybrid-substeps = true\n"),
+                other => (other, ""),
+            };
             let text = format!(
-                "[simulation]\nintegrator = \"{integrator}\"\ndt = \"auto\"\ndt-fraction = {f}\nduration = {}\ngravity = [0.0, 0.0, -9.81]\n\n{mat}\n{body}",
+                "[simulation]\nintegrator = \"{integrator}\"\n{sub}dt = \"auto\"\ndt-fraction = {f}\nduration = {}\ngravity = [0.0, 0.0, -9.81]\n\n{mat}\n{body}",
                 t_hit + duration
             );
             let mut s = sim(&text);
@@ -244,7 +248,7 @@ fn impact_bed() -> Vec<Row> {
         })
     };
     let (_, reference, _) = run("soft", 0.00125);
-    soft_and_hybrid(&[0.1, 0.05, 0.02, 0.01, 0.005, 0.0025], |integrator, f| {
+    soft_and_hybrid(&["soft", "hybrid", "substep"], &[0.1, 0.05, 0.02, 0.01, 0.005, 0.0025], |integrator, f| {
         let (wall_s, ke, dt) = run(integrator, f);
         (wall_s, (ke / reference - 1.0).abs(), dt)
     })
@@ -252,9 +256,9 @@ fn impact_bed() -> Vec<Row> {
 
 /// Rows of soft spheres and the hybrid over dt = t_c x each fraction; `run(integrator, fraction)`
 /// gives (stepping seconds, error, dt).
-fn soft_and_hybrid(fractions: &[f64], run: impl Fn(&'static str, f64) -> (f64, f64, f64)) -> Vec<Row> {
+fn soft_and_hybrid(integrators: &[&'static str], fractions: &[f64], run: impl Fn(&'static str, f64) -> (f64, f64, f64)) -> Vec<Row> {
     let mut rows = vec![];
-    for integrator in ["soft", "hybrid"] {
+    for &integrator in integrators {
         for &f in fractions {
             let (wall_s, error, dt) = run(integrator, f);
             rows.push(Row { integrator, knob: format!("t_c/{:.0}", 1.0 / f), dt, wall_s, error });
@@ -316,7 +320,7 @@ fn packing_fraction() -> Vec<Row> {
         })
     };
     let (_, reference, _) = run("soft", 0.0025);
-    soft_and_hybrid(&[0.1, 0.05, 0.02, 0.01, 0.005], |integrator, f| {
+    soft_and_hybrid(&["soft", "hybrid"], &[0.1, 0.05, 0.02, 0.01, 0.005], |integrator, f| {
         let (wall_s, value, dt) = run(integrator, f);
         println!("packing-fraction {integrator} t_c/{:.0}: phi = {value:.4} (reference {reference:.4})", 1.0 / f);
         (wall_s, (value / reference - 1.0).abs(), dt)

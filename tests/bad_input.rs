@@ -252,6 +252,16 @@ fn hard_sphere_keys_are_checked() {
         &GOOD.replace("duration = 0.001", "duration = 0.001\nhybrid-overlap = 0.01"),
         &["simulation.hybrid-overlap", "integrator = \"hybrid\""],
     );
+    rejects(
+        "soft-hybrid-substeps",
+        &GOOD.replace("duration = 0.001", "duration = 0.001\nhybrid-substeps = true"),
+        &["simulation.hybrid-substeps", "integrator = \"hybrid\""],
+    );
+    rejects(
+        "hybrid-substeps-type",
+        &GOOD.replace("duration = 0.001", "duration = 0.001\nintegrator = \"hybrid\"\nhybrid-substeps = 2"),
+        &["hybrid-substeps", "bool"],
+    );
 }
 
 #[test]

@@ -4,6 +4,7 @@
 //! moving wall; hard-sphere impacts; bonds; self-gravity). Damaged or foreign checkpoints are
 //! refused with a message.
 
+use dem_core::V3;
 use dem_core::{Scene, Simulation};
 use dem_suite::scene;
 
@@ -122,4 +123,35 @@ fn damaged_or_foreign_checkpoints_are_refused() {
     for cut in [0, 8, 9, 16, 40, 1000] {
         assert!(b.restore(&bytes[..cut.min(bytes.len())], &s.source).is_err(), "a checkpoint cut at {cut} bytes was accepted");
     }
+}
+
+/// The hybrid with sub-steps, cut while a 10 m/s projectile is inside a Hertz block on a floor:
+/// the sub-stepped region is found afresh at each step from the state alone, so a restored run
+/// continues bit for bit.
+#[test]
+fn hybrid_substeps_mid_impact() {
+    let r = 1.0e-3;
+    let text = |projectile: &str| {
+        format!(
+            "[simulation]\nintegrator = \"hybrid\"\nhybrid-substeps = true\ndt = \"auto\"\ndt-fraction = 0.02\nimpact-speed = 10.0\nduration = 1.0\ngravity = [0.0, 0.0, -9.81]\n\n\
+             [[material]]\nname = \"m\"\ndensity = 2500.0\nnormal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = 0.5\nfriction = 0.3\n\n\
+             [[particles]]\nmaterial = \"m\"\nradius = {r}\nlattice = {{ min = [0.0, 0.0, {r}], max = [0.012, 0.012, 0.009], spacing = 2e-3 }}\n\n{projectile}\
+             [[wall]]\ntype = \"plane\"\n"
+        )
+    };
+    // the projectile just above the top grain nearest the block's axis
+    let block = scene(&text(""));
+    let z_top = block.particles.pos.iter().map(|x| x[2]).fold(0.0, f64::max);
+    let off_axis = |x: &V3| (x[0] - 0.006).hypot(x[1] - 0.006);
+    let top = *block.particles.pos.iter().filter(|x| x[2] == z_top).min_by(|a, b| off_axis(a).total_cmp(&off_axis(b))).unwrap();
+    let at = V3::new(top[0], top[1], top[2] + 2.0 * r + 2e-5);
+    let s = scene(&text(&format!(
+        "[[particles]]\nmaterial = \"m\"\nradius = {r}\npositions = [[{}, {}, {}]]\nvelocities = [[0.0, 0.0, -10.0]]\n\n",
+        at[0], at[1], at[2]
+    )));
+    let mut probe = Simulation::new(&s);
+    probe.steps(60).unwrap();
+    let v = probe.particles.vel[probe.particles.len() - 1][2];
+    assert!(v > -9.0, "the cut must fall inside the impact (projectile at {v} m/s)");
+    round_trip(&s, 60, 40);
 }

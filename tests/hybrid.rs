@@ -301,3 +301,86 @@ fn grazing_a_curved_wall_is_not_an_endless_search() {
     let wall_impacts = s.hard_counts().unwrap().wall;
     assert_eq!(wall_impacts, 0, "a grazing approach took an impulse");
 }
+
+/// A 10 m/s projectile into the middle of a face of a floating 6 x 6 x 4 block of just-touching
+/// Hertz spheres (no field): a fast impact onto grains with lasting contacts. `sub`: the value of
+/// `hybrid-substeps` (None: the soft integrator). Returns the simulation after `duration` s.
+fn block_impact(sub: Option<bool>, fraction: f64, duration: f64) -> Simulation {
+    let integ = match sub {
+        Some(on) => format!("integrator = \"hybrid\"\nhybrid-substeps = {on}"),
+        None => "integrator = \"soft\"".into(),
+    };
+    let top = 7.0 * R;
+    let text = format!(
+        "[simulation]\n{integ}\ndt = \"auto\"\ndt-fraction = {fraction}\nimpact-speed = 10.0\nduration = 1.0\n\n{}\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\nlattice = {{ min = [0.0, 0.0, 0.0], max = [0.012, 0.012, 0.008], spacing = {} }}\n\n\
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [[0.0, 0.0, -10.0]]\n",
+        material("m", "normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = 0.5\nfriction = 0.3"),
+        2.0 * R,
+        v(V3::new(5.0 * R, 5.0 * R, top + 2.0 * R + 2e-5))
+    );
+    let mut s = sim(&text);
+    s.steps((duration / s.dt).round() as u64).expect("steps");
+    s
+}
+
+/// The mixed scene of the issue in small: with `hybrid-substeps`, the fast impact onto grains in
+/// lasting contact is a soft contact sub-stepped at its own dt, and the result converges to the
+/// soft-sphere answer; as impulses (`hybrid-substeps = false`) it keeps an error no dt removes.
+/// Errors at 0.3 ms against soft spheres at t_c / 800 (t_c at 10 m/s), kinetic energy and the
+/// projectile's height / R. Measured (2026-12-14): t_c / 50, soft (5.0e-4, 1.7e-5), substeps
+/// (8.7e-5, 2.1e-4), impulses (0.26, 0.067); t_c / 200, soft (4.4e-5, 3.0e-5), substeps
+/// (2.5e-5, 8.5e-6), impulses (0.26, 0.067). The bounds: 1e-3 for both (12 times below the
+/// impulses' depth error and 260 below their energy error, 5 times above the largest measured).
+#[test]
+fn substeps_lift_the_impulse_floor_on_a_fast_impact_into_a_block() {
+    let t = 3e-4;
+    let reference = block_impact(None, 0.00125, t);
+    let n = reference.particles.len();
+    let ke = |s: &Simulation| s.observe().kinetic;
+    let depth = |s: &Simulation| s.particles.pos[n - 1][2];
+    let err = |s: &Simulation| ((ke(s) / ke(&reference) - 1.0).abs(), ((depth(s) - depth(&reference)) / R).abs());
+    for f in [0.02, 0.005] {
+        let sub = block_impact(Some(true), f, t);
+        let imp = block_impact(Some(false), f, t);
+        let (e_sub, e_imp) = (err(&sub), err(&imp));
+        assert_eq!(sub.hard_counts().map(|c| c.pair + c.wall), Some(0), "t_c x {f}: an impact in lasting contact became an impulse");
+        assert!(imp.hard_counts().unwrap().pair > 0, "t_c x {f}: the impulse rule made no impulse: the scene does not test the rule");
+        assert!(e_sub.0 < 1e-3 && e_sub.1 < 1e-3, "t_c x {f}: substeps' errors (energy, depth / R) {e_sub:?}");
+        assert!(e_imp.0 > 0.1, "t_c x {f}: the impulse rule's energy error {e_imp:?} is not the model error it was");
+        // the larger step outside the impact region: dt at the threshold speed, not at 10 m/s
+        assert!(sub.dt > 1.5 * block_impact(None, f, 0.0).dt, "t_c x {f}: hybrid dt {:.3e}", sub.dt);
+    }
+}
+
+/// Momentum across the region's edge: a pair of a sub-stepped grain and one outside takes the
+/// sub-steps' impulses on one side and the step's end-point kicks on the other (two quadratures
+/// of the same force), so the total momentum is kept to second order in dt, not to round-off.
+/// Measured (2026-12-14): |dP| / P = 5.2e-5 at t_c / 50 and 2.5e-6 at t_c / 200 (21 times
+/// smaller for 4 times the steps). Bounds: 1e-4, and at least 8 times smaller at t_c / 200.
+#[test]
+fn substeps_keep_the_momentum_to_second_order_in_dt() {
+    let drift = |f: f64| {
+        let s = block_impact(Some(true), f, 3e-4);
+        let p = &s.particles;
+        let total: V3 = (0..p.len()).map(|i| p.vel[i] * p.mass[i]).sum();
+        let p0 = 10.0 * p.mass[p.len() - 1];
+        (total + V3::new(0.0, 0.0, p0)).norm() / p0
+    };
+    let (coarse, fine) = (drift(0.02), drift(0.005));
+    assert!(coarse < 1e-4, "|dP| / P = {coarse:e} at t_c / 50");
+    assert!(fine * 8.0 < coarse, "|dP| / P = {coarse:e} at t_c / 50, {fine:e} at t_c / 200: not second order");
+}
+
+/// The sub-stepped region is found and stepped serially and in a fixed order: any thread count
+/// gives the same bits.
+#[test]
+fn substeps_do_not_depend_on_the_thread_count() {
+    let run = |threads: usize| {
+        let mut s = block_impact(Some(true), 0.02, 0.0);
+        s.set_threads(threads).unwrap();
+        s.steps(200).unwrap();
+        dem_suite::bits(&s)
+    };
+    assert_eq!(run(1), run(2));
+}

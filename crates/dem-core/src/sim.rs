@@ -186,7 +186,37 @@ pub struct Simulation {
     /// by putting them back in it, so the numbering of every step, and with it every bit, does
     /// not depend on how a run is cut into calls. Kept in checkpoints.
     pub(crate) order: Option<Vec<u32>>,
+    /// The hybrid's sub-stepped region of the current step (empty outside it).
+    sub: SubRegion,
 }
+
+/// The particles a hybrid step sub-steps ([`crate::hard::hybrid`], "Sub-steps"), found afresh
+/// at every step from the state at its start.
+#[derive(Default)]
+struct SubRegion {
+    /// Whether each particle is sub-stepped.
+    mask: Vec<bool>,
+    /// The sub-stepped particles.
+    active: Vec<u32>,
+    /// Owner, partner and list entry of every pair with a sub-stepped member.
+    entries: Vec<[u32; 3]>,
+    /// The other members of those pairs.
+    partners: Vec<u32>,
+    /// The sub-step, s (0 while no step is being sub-stepped).
+    delta: f64,
+    /// The fastest relative speed of the region's pairs and walls, m/s (the reach of its
+    /// sub-steps' contact search).
+    speed: f64,
+}
+
+impl SubRegion {
+    fn ctx(&self) -> Option<(&[bool], f64)> {
+        (self.delta > 0.0).then_some((&self.mask[..], self.delta))
+    }
+}
+
+/// Most sub-steps a hybrid step takes ([`Simulation::fast_region`]).
+const MAX_SUBSTEPS: usize = 64;
 
 /// Fewest particles for renumbering: below two force blocks every pair is summed within one
 /// block and the state fits in cache anyway.
@@ -208,7 +238,7 @@ impl Simulation {
         let mut kernel =
             build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
         let table = PairTable::new(&scene.materials, &scene.overrides).with_walls(&scene.materials, &scene.walls);
-        let rule = Hybrid::new(scene.materials[0].normal, scene.hybrid_overlap, &table, &scene.particles);
+        let rule = Hybrid::new(scene.materials[0].normal, scene.hybrid_overlap, scene.hybrid_substeps, &table, &scene.particles);
         if scene.integrator == Integrator::Hybrid {
             kernel.set_hybrid(rule);
         }
@@ -249,6 +279,7 @@ impl Simulation {
             sort_every: scene.sort_every,
             renumberings: 0,
             order: None,
+            sub: SubRegion::default(),
             auto_skin: scene.skin_auto && scene.integrator == Integrator::Soft && scene.extra.range() == 0.0 && !scene.domain.any_periodic(),
         };
         for &(i, w) in &scene.glued {
@@ -420,6 +451,7 @@ impl Simulation {
             dt: if stretch { self.dt } else { 0.0 },
             t: self.time,
             v_max: self.v_max,
+            sub: self.sub.ctx(),
         };
         self.kernel.pairs(&ctx, (&mut p.force, &mut p.torque), &mut self.times)
     }
@@ -499,6 +531,7 @@ impl Simulation {
             predict: self.damping_velocity == DampingVelocity::Predicted,
             frozen: self.special_walls.then_some(&self.frozen[..]),
             extra: self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..])),
+            sub: self.sub.ctx(),
         };
         let st = FinishState {
             pos: &mut p.pos,
@@ -751,12 +784,23 @@ impl Simulation {
 
     /// Hybrid steps ([`crate::hard::hybrid`]): the soft-sphere leapfrog whose drift is the
     /// hard-sphere event loop in a field-free world (the uniform field is in the kicks, as in the
-    /// soft integrator), so approaches faster than their threshold become impulses.
+    /// soft integrator), so approaches faster than their threshold become impulses. With
+    /// `hybrid-substeps`, the region of fast approaches onto grains in lasting contact is
+    /// sub-stepped instead ([`Self::fast_region`], [`Self::substeps`]).
     fn hybrid_steps(&mut self, h: &mut HardState, n: u64) -> Result<(), StepError> {
         self.initial_forces();
+        let rule = h.hybrid.filter(|r| r.substep);
         for _ in 0..n {
             let (a, b) = (self.step_count as f64 * self.dt, (self.step_count + 1) as f64 * self.dt);
+            let m = rule.map_or(0, |r| self.fast_region(&r));
             let t0 = Instant::now();
+            // the sub-stepped particles' opening half kick is of the sub-step, and they keep their
+            // start positions through the event loop (which leaves them alone)
+            let held: Vec<(V3, V3, V3)> = self.sub.active.iter().map(|&i| {
+                let i = i as usize;
+                let (p, hd) = (&self.particles, 0.5 * self.sub.delta);
+                (p.pos[i], p.vel[i] + p.force[i] * (hd / p.mass[i]), p.omega[i] + p.torque[i] * (hd / p.inertia[i]))
+            }).collect();
             ss::kick(&mut self.particles, self.dt, self.special_walls.then_some(&self.frozen[..]));
             self.times.drift += t0.elapsed().as_secs_f64();
             let mut w = World {
@@ -768,26 +812,34 @@ impl Simulation {
                 frozen: &mut self.frozen,
                 stuck: &mut self.stuck,
                 stuck_list: &mut self.stuck_list,
+                exclude: (m > 0).then_some(&self.sub.mask[..]),
             };
             if let Err(e) = h.step(&mut w, a, b, self.dt, self.step_count, &mut self.times) {
                 self.forces_ready = false;
+                self.sub.delta = 0.0;
                 return Err(e);
+            }
+            if m > 0 {
+                self.substeps(&held, a, b, m);
             }
             let t0 = Instant::now();
             let predict = self.damping_velocity == DampingVelocity::Predicted;
             let frozen = self.special_walls.then_some(&self.frozen[..]);
             let (v_max, disp2) =
                 ss::predict(&self.particles, self.dt, &self.domain, predict, &mut self.vel_pred, &mut self.omega_pred, self.nl.reference(), frozen);
+            self.sub_predict(predict);
             self.times.drift += t0.elapsed().as_secs_f64();
             self.v_max = v_max;
             self.time = b;
             self.update_neighbors(disp2);
             if let Some(pair) = self.pair_pass(true) {
                 self.forces_ready = false;
+                self.sub.delta = 0.0;
                 return Err(self.deep_overlap(pair));
             }
             self.extra_pass(true);
             let out = self.finish_pass(Finish::Kick);
+            self.sub_close();
             self.step_count += 1;
             if let Some(i) = out.bad {
                 return Err(StepError::NonFinite {
@@ -803,6 +855,285 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// The region a hybrid step sub-steps, from the state at the step's start. A pair within
+    /// reach is fast when its relative speed u exceeds half its threshold speed u_h; a fast pair
+    /// is a binary impact (an impulse of the event loop) only if neither member can reach a
+    /// third body (another particle or a wall) while the impact lasts, that is within the
+    /// overlap it reaches: x_h (u / u_h) for Hooke, x_h (u / u_h)^(4/5) for Hertz, x_h the
+    /// threshold overlap. Otherwise both members join the region, and so does the other member
+    /// of a fast pair with one member in it, until no more join. Returns the number of
+    /// sub-steps (0: no region; the step is the plain hybrid's): for Hertz contacts, whose
+    /// duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the fastest relative speed v of
+    /// the region's pairs and walls against the scene's lowest threshold u_min (dt resolves a
+    /// contact at u_min); for Hooke contacts, whose duration does not depend on the speed, 1.
+    ///
+    /// Only particles faster than u_min / 4 can be in a fast pair, so a scene at rest pays one
+    /// pass over the speeds.
+    fn fast_region(&mut self, rule: &Hybrid) -> usize {
+        let p = &self.particles;
+        let n = p.len();
+        let sub = &mut self.sub;
+        sub.mask.clear();
+        sub.mask.resize(n, false);
+        sub.active.clear();
+        sub.entries.clear();
+        sub.partners.clear();
+        sub.delta = 0.0;
+        let nl = &self.nl;
+        if nl.start.len() != n + 1 {
+            return 0;
+        }
+        let q2 = (0.25 * rule.floor).powi(2);
+        let fast_particles: Vec<usize> = (0..n).filter(|&i| !p.removed[i] && p.vel[i].norm_squared() > q2).collect();
+        if fast_particles.is_empty() {
+            return 0;
+        }
+        let still = |i: usize| p.removed[i] || self.frozen[i];
+        // every list entry of particle k (k the owner or the partner): (entry, owner, partner)
+        let entries_of = |k: usize, out: &mut Vec<(usize, usize, usize)>| {
+            for e in nl.start[k] as usize..nl.start[k + 1] as usize {
+                out.push((e, k, nl.nbr[e] as usize));
+            }
+            for &e in &nl.rev_entry[nl.rev_start[k] as usize..nl.rev_start[k + 1] as usize] {
+                let e = e as usize;
+                out.push((e, nl.start.partition_point(|&s| s as usize <= e) - 1, k));
+            }
+        };
+        let geometry = |i: usize, j: usize| {
+            let gap = self.domain.delta(&p.pos[i], &p.pos[j]).norm() - (p.radius[i] + p.radius[j]);
+            (gap, (p.vel[i] - p.vel[j]).norm())
+        };
+        let threshold2 = |i: usize, j: usize| {
+            let (ri, rj, mi, mj) = (p.radius[i], p.radius[j], p.mass[i], p.mass[j]);
+            rule.threshold2(self.table.get(p.material[i], p.material[j]), mi * mj / (mi + mj), ri * rj / (ri + rj), ri.min(rj))
+        };
+        // the fast pairs within reach: (owner, partner, relative speed)
+        let mut buf = vec![];
+        for &k in &fast_particles {
+            entries_of(k, &mut buf);
+        }
+        buf.sort_unstable();
+        buf.dedup();
+        let mut fast: Vec<(usize, usize, f64)> = vec![];
+        for &(_, i, j) in &buf {
+            if p.removed[i] || p.removed[j] {
+                continue;
+            }
+            let (gap, u) = geometry(i, j);
+            if gap < u * self.dt && u * u > 0.25 * threshold2(i, j) {
+                fast.push((i, j, u));
+            }
+        }
+        let placed: Vec<_> = self.walls.iter().map(|w| w.at(self.step_count as f64 * self.dt)).collect();
+        // the smallest gap of particle k to a particle other than `partner`, or to a wall
+        let mut around = vec![];
+        let mut nearest = |k: usize, partner: usize| {
+            around.clear();
+            entries_of(k, &mut around);
+            let pairs = around
+                .iter()
+                .map(|&(_, a, b)| if a == k { b } else { a })
+                .filter(|&o| o != partner && !p.removed[o])
+                .map(|o| geometry(k, o).0)
+                .fold(f64::INFINITY, f64::min);
+            let walls = nl.wall_ids[nl.wall_start[k] as usize..nl.wall_start[k + 1] as usize]
+                .iter()
+                .filter_map(|&w| placed[w as usize].closest(&p.pos[k], f64::INFINITY).map(|sp| sp.dist - p.radius[k]))
+                .fold(f64::INFINITY, f64::min);
+            pairs.min(walls)
+        };
+        for &(i, j, u) in &fast {
+            let ratio = (u * u / threshold2(i, j)).max(1.0);
+            let reach = rule.overlap
+                * p.radius[i].min(p.radius[j])
+                * match rule.law {
+                    crate::material::NormalLaw::Hooke => ratio.sqrt(),
+                    crate::material::NormalLaw::Hertz => ratio.powf(0.4),
+                };
+            if nearest(i, j) < reach || nearest(j, i) < reach {
+                sub.mask[i] |= !still(i);
+                sub.mask[j] |= !still(j);
+            }
+        }
+        // fast approaches to walls, likewise: an impact only if no other particle is within reach
+        for &k in &fast_particles {
+            if still(k) || sub.mask[k] {
+                continue;
+            }
+            for &w in &nl.wall_ids[nl.wall_start[k] as usize..nl.wall_start[k + 1] as usize] {
+                let (w, at) = (w as usize, &placed[w as usize]);
+                let Some(sp) = at.closest(&p.pos[k], f64::INFINITY) else { continue };
+                let u = (p.vel[k] - at.velocity_at(&sp.point)).norm();
+                let u2 = rule.threshold2(self.table.wall(w, p.material[k]), p.mass[k], p.radius[k], p.radius[k]);
+                if sp.dist - p.radius[k] >= u * self.dt || u * u <= 0.25 * u2 {
+                    continue;
+                }
+                let ratio = (u * u / u2).max(1.0);
+                let reach = rule.overlap
+                    * p.radius[k]
+                    * match rule.law {
+                        crate::material::NormalLaw::Hooke => ratio.sqrt(),
+                        crate::material::NormalLaw::Hertz => ratio.powf(0.4),
+                    };
+                if nearest(k, k) < reach {
+                    sub.mask[k] = true;
+                }
+            }
+        }
+        loop {
+            let mut grew = false;
+            for &(i, j, _) in &fast {
+                if sub.mask[i] != sub.mask[j] && !still(i) && !still(j) {
+                    sub.mask[i] = true;
+                    sub.mask[j] = true;
+                    grew = true;
+                }
+            }
+            if !grew {
+                break;
+            }
+        }
+        let wall_speed = self.walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max);
+        let mut v = 0.0f64;
+        buf.clear();
+        for i in 0..n {
+            if sub.mask[i] {
+                sub.active.push(i as u32);
+                v = v.max(p.vel[i].norm() + wall_speed);
+                entries_of(i, &mut buf);
+            }
+        }
+        if sub.active.is_empty() {
+            return 0;
+        }
+        buf.sort_unstable();
+        buf.dedup();
+        for &(e, i, j) in &buf {
+            if p.removed[i] || p.removed[j] {
+                continue;
+            }
+            sub.entries.push([i as u32, j as u32, e as u32]);
+            let (gap, u) = geometry(i, j);
+            if gap < u * self.dt {
+                v = v.max(u);
+            }
+            for k in [i, j] {
+                if !sub.mask[k] {
+                    sub.partners.push(k as u32);
+                }
+            }
+        }
+        sub.partners.sort_unstable();
+        sub.partners.dedup();
+        let m = match rule.law {
+            crate::material::NormalLaw::Hooke => 1,
+            crate::material::NormalLaw::Hertz => ((v / rule.floor).powf(0.2).ceil() as usize).clamp(1, MAX_SUBSTEPS),
+        };
+        sub.delta = self.dt / m as f64;
+        sub.speed = v;
+        m
+    }
+
+    /// The sub-steps of the region: its particles start from `held` (position, and velocity and
+    /// spin after their opening half kick of the sub-step) and take `m` leapfrog sub-steps of
+    /// dt / m to t1, with the forces of their pairs and walls at each inner sub-step; their
+    /// partners outside the region stand at their own straight path back from t1 (where the
+    /// event loop left them). Leaves the region's forces of the last inner sub-step in
+    /// `force` and `torque` (the closing half kick then uses the forces at t1).
+    fn substeps(&mut self, held: &[(V3, V3, V3)], t0: f64, t1: f64, m: usize) {
+        let clock = Instant::now();
+        let delta = self.sub.delta;
+        let predict = self.damping_velocity == DampingVelocity::Predicted;
+        let p = &mut self.particles;
+        for (&i, &(x, v, w)) in self.sub.active.iter().zip(held) {
+            let i = i as usize;
+            (p.pos[i], p.vel[i], p.omega[i]) = (x, v, w);
+        }
+        let at_t1: Vec<V3> = self.sub.partners.iter().map(|&s| p.pos[s as usize]).collect();
+        let extra = self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..]));
+        for k in 1..=m {
+            for &i in &self.sub.active {
+                let i = i as usize;
+                if k > 1 {
+                    p.vel[i] += p.force[i] * (0.5 * delta / p.mass[i]);
+                    p.omega[i] += p.torque[i] * (0.5 * delta / p.inertia[i]);
+                }
+                let v = p.vel[i];
+                p.pos[i] += v * delta;
+                self.domain.wrap(&mut p.pos[i]);
+            }
+            if k == m {
+                break;
+            }
+            let t = t0 + k as f64 * delta;
+            for (&s, x) in self.sub.partners.iter().zip(&at_t1) {
+                let s = s as usize;
+                let mut y = x - p.vel[s] * (t1 - t);
+                self.domain.wrap(&mut y);
+                p.pos[s] = y;
+                self.vel_pred[s] = p.vel[s];
+                self.omega_pred[s] = p.omega[s];
+            }
+            for &i in &self.sub.active {
+                let i = i as usize;
+                let hd = if predict { 0.5 * delta } else { 0.0 };
+                self.vel_pred[i] = p.vel[i] + p.force[i] * (hd / p.mass[i]);
+                self.omega_pred[i] = p.omega[i] + p.torque[i] * (hd / p.inertia[i]);
+            }
+            let ctx = ForceCtx {
+                inert: None,
+                team: &self.team,
+                pos: &p.pos,
+                vel: &self.vel_pred,
+                omega: &self.omega_pred,
+                radius: &p.radius,
+                mass: &p.mass,
+                material: &p.material,
+                nl: &self.nl,
+                walls: &self.walls,
+                domain: &self.domain,
+                table: &self.table,
+                gravity: self.gravity,
+                dt: self.dt,
+                t,
+                v_max: self.sub.speed,
+                sub: self.sub.ctx(),
+            };
+            self.kernel.sub_forces(&ctx, &self.sub.entries, &self.sub.active, extra, &mut p.force, &mut p.torque);
+            for &i in &self.sub.active {
+                let i = i as usize;
+                p.vel[i] += p.force[i] * (0.5 * delta / p.mass[i]);
+                p.omega[i] += p.torque[i] * (0.5 * delta / p.inertia[i]);
+            }
+        }
+        for (&s, x) in self.sub.partners.iter().zip(&at_t1) {
+            p.pos[s as usize] = *x;
+        }
+        self.times.extra += clock.elapsed().as_secs_f64();
+    }
+
+    /// The region's dashpot velocities for the pass at t1: predicted over half a sub-step.
+    fn sub_predict(&mut self, predict: bool) {
+        let (p, hd) = (&self.particles, if predict { 0.5 * self.sub.delta } else { 0.0 });
+        for &i in &self.sub.active {
+            let i = i as usize;
+            self.vel_pred[i] = p.vel[i] + p.force[i] * (hd / p.mass[i]);
+            self.omega_pred[i] = p.omega[i] + p.torque[i] * (hd / p.inertia[i]);
+        }
+    }
+
+    /// The region's closing half kick is of the sub-step: takes back the rest of the step's.
+    fn sub_close(&mut self) {
+        let p = &mut self.particles;
+        let back = 0.5 * (self.dt - self.sub.delta);
+        for &i in &self.sub.active {
+            let i = i as usize;
+            p.vel[i] -= p.force[i] * (back / p.mass[i]);
+            p.omega[i] -= p.torque[i] * (back / p.inertia[i]);
+        }
+        self.sub.delta = 0.0;
     }
 
     /// Hard-sphere steps. With self-gravity each step is a kick-drift-kick leapfrog (Richardson
@@ -831,6 +1162,7 @@ impl Simulation {
                 frozen: &mut self.frozen,
                 stuck: &mut self.stuck,
                 stuck_list: &mut self.stuck_list,
+                exclude: None,
             };
             res = h.step(&mut w, a, b, self.dt, self.step_count, &mut self.times);
             if res.is_err() {
@@ -1062,6 +1394,7 @@ impl Simulation {
             dt: 0.0,
             t: self.time,
             v_max: 0.0,
+            sub: None,
         };
         self.kernel.contacts(&ctx)
     }

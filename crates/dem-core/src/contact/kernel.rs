@@ -56,6 +56,10 @@ pub struct ForceCtx<'a> {
     /// Largest particle speed, m/s: pairs closer than s_p + s_n + v_max dt are tested, so a contact
     /// that begins within the step is found ([`Normal::window`]).
     pub v_max: f64,
+    /// The hybrid's sub-stepped particles and their sub-step, if any
+    /// ([`crate::hard::hybrid`], "Sub-steps"): a pair with one of them advances its springs by the
+    /// sub-step and is a soft contact however fast it closes.
+    pub sub: Option<(&'a [bool], f64)>,
 }
 
 /// What pass 2 does after summing the forces.
@@ -106,6 +110,8 @@ pub struct FinishCtx<'a> {
     pub frozen: Option<&'a [bool]>,
     /// Forces and torques of the scene's force modules (self-gravity, bonds, cohesion), if any.
     pub extra: Option<(&'a [V3], &'a [V3])>,
+    /// The hybrid's sub-stepped particles and their sub-step, as in [`ForceCtx::sub`].
+    pub sub: Option<(&'a [bool], f64)>,
 }
 
 /// State pass 2 writes.
@@ -184,6 +190,13 @@ pub trait StepKernel: Send + Sync {
     fn renumber_history(&mut self, r: &Renumbering);
     /// Every current contact with its force and elastic energy (no state is changed).
     fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord>;
+    /// The contact forces and torques of the hybrid's sub-stepped particles `active` at a
+    /// sub-step (`ctx.sub` names them and the sub-step): the pairs `entries` (owner, partner and
+    /// list entry of every pair with an active member) and the active particles' walls, springs
+    /// advanced by the sub-step; written to `force` and `torque` of the active particles (the
+    /// uniform field and `extra` included), the other particles' left alone.
+    #[allow(clippy::too_many_arguments)]
+    fn sub_forces(&mut self, ctx: &ForceCtx, entries: &[[u32; 3]], active: &[u32], extra: Option<(&[V3], &[V3])>, force: &mut [V3], torque: &mut [V3]);
     /// The law combination, e.g. "hooke + tangential spring".
     fn describe(&self) -> String;
     /// Bytes of history per pair entry.
@@ -303,6 +316,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         h: &mut Hist<T, R, W>,
         p: &PairParams,
         want_energy: bool,
+        impacts: bool,
     ) -> Option<Out> {
         let u = dv + n.cross(&w_p) * l_p + n.cross(&w_n) * l_n;
         let vn = u.dot(&n);
@@ -311,7 +325,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let nf = if x0 >= 0.0 && x1 >= 0.0 && x > 0.0 {
             self.normal.force(x, vn, r_eff, mu, p)
         } else if x0.max(x1) > 0.0 && dt > 0.0 {
-            if let Some(h) = &self.hybrid {
+            if let Some(h) = self.hybrid.as_ref().filter(|_| impacts) {
                 if x <= 0.0 && vn * vn > h.threshold2(p, mu, r_eff, r_min) {
                     return None; // an impact of the drift, just before or after it
                 }
@@ -485,6 +499,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let (mi, mj) = (ctx.mass[i], ctx.mass[j]);
         let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
         let p = ctx.table.get(ctx.material[i], ctx.material[j]);
+        // a pair of the hybrid's sub-stepped region: the sub-step, and no impacts
+        let (dt, impacts) = match ctx.sub {
+            Some((m, d)) if m[i] || m[j] => (if ctx.dt > 0.0 { d } else { 0.0 }, false),
+            _ => (ctx.dt, true),
+        };
         self.contact(
             n,
             x,
@@ -496,22 +515,23 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             ri * rj / (ri + rj),
             mi * mj / (mi + mj),
             ri.min(rj),
-            ctx.dt,
+            dt,
             h,
             p,
             e,
+            impacts,
         )
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool) -> Option<(Out, f64)> {
+    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool, impacts: bool) -> Option<(Out, f64)> {
         let reach = b.r + (v_max + wall.normal_speed) * dt;
         let sp = wall.closest(&b.x, reach)?;
         let x = b.r - sp.dist;
         let p = table.wall(w, b.mat);
         let dv = b.v - wall.velocity_at(&sp.point);
-        self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, b.r, dt, h, p, e).map(|o| (o, x))
+        self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, b.r, dt, h, p, e, impacts).map(|o| (o, x))
     }
 }
 
@@ -657,9 +677,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let mut ti = V3::zeros();
                     let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
                     let base = nl.wall_start[c0] as usize;
+                    let (wall_dt, impacts) = match c.sub {
+                        Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
+                        _ => (c.dt, true),
+                    };
                     for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
                         let (w, slot) = (nl.wall_ids[g] as usize, g - base);
-                        match k.wall(&b, c.table, c.dt, c.v_max, w, &placed[w], &mut wh[slot], false) {
+                        match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
                             Some((o, _)) => {
                                 fi += o.f;
                                 ti += o.tp;
@@ -758,6 +782,55 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.touch.clear();
     }
 
+    fn sub_forces(&mut self, ctx: &ForceCtx, entries: &[[u32; 3]], active: &[u32], extra: Option<(&[V3], &[V3])>, force: &mut [V3], torque: &mut [V3]) {
+        let Some((sub, dt)) = ctx.sub else { return };
+        let k = self.laws;
+        for &i in active {
+            let i = i as usize;
+            force[i] = ctx.gravity * ctx.mass[i] + extra.map_or(V3::zeros(), |e| e.0[i]);
+            torque[i] = extra.map_or(V3::zeros(), |e| e.1[i]);
+        }
+        for &[i, j, e] in entries {
+            let (i, j, e) = (i as usize, j as usize, e as usize);
+            let h = &mut self.pair_hist[e];
+            match Laws::<N, T, R, W>::pair_geom::<false>(ctx, i, j).and_then(|g| k.pair(ctx, i, j, g, h, false)) {
+                Some(out) => {
+                    if sub[i] {
+                        force[i] += out.f;
+                        torque[i] += out.tp;
+                    }
+                    if sub[j] {
+                        force[j] -= out.f;
+                        torque[j] += out.tn;
+                    }
+                }
+                None => *h = Default::default(),
+            }
+        }
+        let nl = ctx.nl;
+        self.wall_hist.resize(nl.wall_ids.len(), Default::default());
+        self.wall_touch.resize(nl.wall_ids.len(), false);
+        for &i in active {
+            let i = i as usize;
+            let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
+            for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                let w = nl.wall_ids[g] as usize;
+                match k.wall(&b, ctx.table, dt, ctx.v_max, w, &ctx.walls[w].at(ctx.t), &mut self.wall_hist[g], false, false) {
+                    Some((o, _)) => {
+                        force[i] += o.f;
+                        torque[i] += o.tp;
+                        self.wall_touch[g] = true;
+                    }
+                    None if self.wall_touch[g] => {
+                        self.wall_hist[g] = Default::default();
+                        self.wall_touch[g] = false;
+                    }
+                    None => {}
+                }
+            }
+        }
+    }
+
     fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord> {
         let diag = ForceCtx { dt: 0.0, ..*ctx };
         let mut v = Vec::new();
@@ -781,7 +854,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let wall = &ctx.walls[w];
                 let mut h = self.wall_hist.get(g).copied().unwrap_or_default();
                 let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
-                if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, w, &wall.at(ctx.t), &mut h, true) {
+                if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, w, &wall.at(ctx.t), &mut h, true, true) {
                     v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
                 }
             }

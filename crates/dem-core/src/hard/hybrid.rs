@@ -19,6 +19,29 @@
 //! with x = overlap x min(r_i, r_j), mu the reduced mass (the particle's mass against a wall or a
 //! particle stuck to one). Soft contacts then never see an approach faster than u_h, so the
 //! automatic dt of a Hertz scene is set at u_h, not at the fastest impact.
+//!
+//! # Sub-steps (`hybrid-substeps = true`)
+//!
+//! An impulse is the right model of a binary impact only: a grain struck while in contact with
+//! others is pushed back by them during the impact, which an impulse ignores (a projectile into a
+//! resting bed keeps an error of about 30% in the kinetic energy that no dt removes). With
+//! sub-steps, each step first finds the region of fast approaches that are not binary
+//! (`Simulation::fast_region`): a pair whose relative speed u exceeds u_h / 2 is fast, and it is
+//! an impact only if neither member has a third body (particle or wall) within the overlap the
+//! impact reaches, x_h (u / u_h) for Hooke and x_h (u / u_h)^(4/5) for Hertz; otherwise both
+//! members join the region, as does the other member of any fast pair with one member in it.
+//! The region takes no impulses: its grains take m leapfrog sub-steps of dt / m with the soft
+//! contact forces of their pairs and walls (springs advanced by the sub-step), their partners
+//! outside standing on their own straight paths through the step; m = ceil((v / u_min)^(1/5))
+//! for Hertz contacts (the contact duration goes as v^(-1/5); v the region's fastest relative
+//! speed, u_min the scene's lowest threshold) and 1 for Hooke contacts (whose duration does not
+//! depend on the speed). The rest of the scene keeps dt, set at the threshold speed, and its
+//! binary fast impacts stay impulses. So the region is integrated as soft spheres would
+//! integrate it, at its own dt, and the result converges to the soft-sphere one; a pair across
+//! the region's edge takes the sub-steps' impulses on one side and the step's end-point kicks on
+//! the other, so momentum is kept to second order in dt rather than to round-off. Off by default:
+//! a fast impact into a bed then compresses its springs as far as a soft contact would (x_h
+//! (u / u_h)^(4/5)), which a soft material at high speed may not allow.
 
 use crate::material::{NormalLaw, PairParams, PairTable};
 use crate::state::Particles;
@@ -37,17 +60,19 @@ pub struct Hybrid {
     /// A lower bound of every pair's and wall's threshold speed, m/s: a particle slower than this
     /// less the fastest speed of the step can have no impact, so its predictions are skipped.
     pub floor: f64,
+    /// Sub-step the region of fast approaches onto grains in lasting contact (`hybrid-substeps`).
+    pub substep: bool,
 }
 
 impl Hybrid {
     /// The rule for a scene, its floor from the smallest radius, the largest mass and the softest
     /// pair or wall (each threshold grows with the radius and the stiffness, and falls with the
     /// reduced mass, which is at most the largest mass).
-    pub fn new(law: NormalLaw, overlap: f64, table: &PairTable, p: &Particles) -> Self {
+    pub fn new(law: NormalLaw, overlap: f64, substep: bool, table: &PairTable, p: &Particles) -> Self {
         let r_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let m_max = p.mass.iter().cloned().fold(0.0, f64::max);
         let k_min = table.all().map(|pp| pp.k_n).fold(f64::INFINITY, f64::min);
-        let mut h = Hybrid { law, overlap, floor: 0.0 };
+        let mut h = Hybrid { law, overlap, floor: 0.0, substep };
         if r_min.is_finite() && m_max > 0.0 && k_min.is_finite() {
             let pp = PairParams { k_n: k_min, ..Default::default() };
             h.floor = h.threshold2(&pp, m_max, 0.5 * r_min, r_min).sqrt();

@@ -132,6 +132,8 @@ struct View<'a> {
     hybrid: Option<&'a Hybrid>,
     /// The step's speed bound.
     v_bound: f64,
+    /// Particles the hybrid sub-steps this step: they take no impacts.
+    exclude: Option<&'a [bool]>,
 }
 
 impl View<'_> {
@@ -155,7 +157,7 @@ impl View<'_> {
     /// First impact of i with j in [t, t_end].
     fn pair(&self, i: usize, j: usize, t: f64, t_end: f64) -> Option<Event> {
         let p = self.p;
-        if p.removed[j] || (self.frozen[i] && self.frozen[j]) {
+        if p.removed[j] || (self.frozen[i] && self.frozen[j]) || self.exclude.is_some_and(|x| x[j]) {
             return None;
         }
         let (xi, vi) = self.at(i, t);
@@ -278,18 +280,28 @@ impl View<'_> {
     /// Every first impact of particle i from time t on: with the partners of its half-list row
     /// (`all` false: j > i only, for the start-of-step sweep) or all its neighbours, and walls.
     fn particle(&self, i: usize, t: f64, t_end: f64, all: bool, out: &mut Vec<Event>) {
-        if self.p.removed[i] {
+        if self.p.removed[i] || self.exclude.is_some_and(|x| x[i]) {
             return;
         }
+        let mut all = all;
+        let mut pairs = true;
         if let Some(h) = self.hybrid {
             // no approach of i can reach the lowest threshold within the step
-            if self.p.vel[i].norm() + self.v_bound <= h.floor {
+            let s = self.p.vel[i].norm();
+            if s + self.v_bound <= h.floor {
                 return;
             }
+            // in the field-free drift no pair of two particles each slower than half the lowest
+            // threshold is an impact: the start-of-step sweep predicts a pair from its faster
+            // member(s), with all of its neighbours
+            pairs = all || s > 0.5 * h.floor;
+            all |= pairs;
         }
         let nl = self.nl;
-        for &j in &nl.nbr[nl.start[i] as usize..nl.start[i + 1] as usize] {
-            out.extend(self.pair(i, j as usize, t, t_end));
+        if pairs {
+            for &j in &nl.nbr[nl.start[i] as usize..nl.start[i + 1] as usize] {
+                out.extend(self.pair(i, j as usize, t, t_end));
+            }
         }
         if all {
             for &e in &nl.rev_entry[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
@@ -342,6 +354,8 @@ pub(crate) struct World<'a> {
     pub frozen: &'a mut Vec<bool>,
     pub stuck: &'a mut Vec<Option<Stuck>>,
     pub stuck_list: &'a mut Vec<usize>,
+    /// Particles the hybrid sub-steps this step (no impacts), if any.
+    pub exclude: Option<&'a [bool]>,
 }
 
 impl HardState {
@@ -359,6 +373,7 @@ impl HardState {
             table: w.table,
             hybrid: self.hybrid.as_ref(),
             v_bound: self.v_bound,
+            exclude: w.exclude,
         }
     }
 

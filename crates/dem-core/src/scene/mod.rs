@@ -120,6 +120,9 @@ pub struct Scene {
     pub integrator: Integrator,
     /// The hybrid threshold overlap, as a fraction of the smaller radius.
     pub hybrid_overlap: f64,
+    /// The hybrid sub-steps the region of its fast approaches onto grains in lasting contact
+    /// instead of making them impulses ([`crate::hard::hybrid`], "Sub-steps").
+    pub hybrid_substeps: bool,
     /// Hard-sphere settings (collapse rule, impact cap).
     pub hard: crate::hard::HardConfig,
     /// Whether any pair has friction, rolling or twisting resistance (picks the kernel).

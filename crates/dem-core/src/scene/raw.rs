@@ -87,6 +87,7 @@ pub struct RawSimulation {
     pub collapse_tangential_restitution: Option<f64>,
     pub max_collisions_per_step: Option<u64>,
     pub hybrid_overlap: Option<f64>,
+    pub hybrid_substeps: Option<bool>,
     pub separate_overlaps: Option<bool>,
     pub sort_every: Option<u64>,
 }

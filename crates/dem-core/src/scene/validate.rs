@@ -176,6 +176,9 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
             "must be in (0, 0.2]: the overlap (a fraction of the smaller radius) a soft contact reaches at the speed above which approaches are hard-sphere impacts",
         );
     }
+    if s.hybrid_substeps.is_some() && !hybrid {
+        c.bad("simulation.hybrid-substeps", "applies to `integrator = \"hybrid\"` only");
+    }
     c.check(overlap_tol >= 0.0, "simulation.overlap-tolerance", "must be >= 0 (a fraction of the smaller radius)");
 
     // materials
@@ -774,6 +777,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
         walls,
         integrator,
         hybrid_overlap,
+        hybrid_substeps: s.hybrid_substeps.unwrap_or(false),
         hard: HardConfig {
             // the hybrid's impacts are all faster than their thresholds: no collapse rule
             collapse_speed: if hybrid { 0.0 } else { s.collapse_speed.unwrap_or(gravity.norm() * dt) },
@@ -1275,7 +1279,7 @@ fn shortest_contact(
                 let e_star = 0.75 * pp.k_n;
                 let v = match hybrid {
                     Some(overlap) => {
-                        let rule = crate::hard::hybrid::Hybrid { law: NormalLaw::Hertz, overlap, floor: 0.0 };
+                        let rule = crate::hard::hybrid::Hybrid { law: NormalLaw::Hertz, overlap, floor: 0.0, substep: false };
                         v_ref.min(rule.threshold2(pp, mu, r_eff, r_min).sqrt())
                     }
                     None => v_ref,
