@@ -23,13 +23,14 @@ def main(paths):
         notes = [l[2:] for l in lines if l.startswith("# ")]
         rows = list(csv.DictReader([l for l in lines if not l.startswith("#")]))
         fig, ax = plt.subplots(figsize=(6.4, 4.6))
-        for integ, style in [("soft", "o-"), ("hard", "s--"), ("hybrid", "^-.")]:
+        labels = {"hybrid": "hybrid (impulses)", "substep": "hybrid, hybrid-substeps = true"}
+        for integ, style in [("soft", "o-"), ("hard", "s--"), ("hybrid", "^-."), ("substep", "v-")]:
             sel = [r for r in rows if r["integrator"] == integ]
             if not sel:
                 continue
             x = [float(r["wall_s"]) for r in sel]
             y = [max(float(r["error"]), FLOOR) for r in sel]
-            ax.loglog(x, y, style, label="hybrid" if integ == "hybrid" else f"{integ} spheres")
+            ax.loglog(x, y, style, label=labels.get(integ, f"{integ} spheres"))
             for r, xi, yi in zip(sel, x, y):
                 ax.annotate(r["knob"], (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("wall time of the stepping (s)")

@@ -891,14 +891,19 @@ impl Simulation {
             return 0;
         }
         let still = |i: usize| p.removed[i] || self.frozen[i];
-        // every list entry of particle k (k the owner or the partner): (entry, owner, partner)
-        let entries_of = |k: usize, out: &mut Vec<(usize, usize, usize)>| {
+        // the list entries of particle k (k the owner or the partner) as (entry, owner, partner),
+        // but those whose other member is `skip`ped (a set whose entries are listed too, so each
+        // pair comes once)
+        let entries_of = |k: usize, skip: &dyn Fn(usize) -> bool, out: &mut Vec<(usize, usize, usize)>| {
             for e in nl.start[k] as usize..nl.start[k + 1] as usize {
                 out.push((e, k, nl.nbr[e] as usize));
             }
             for &e in &nl.rev_entry[nl.rev_start[k] as usize..nl.rev_start[k + 1] as usize] {
                 let e = e as usize;
-                out.push((e, nl.start.partition_point(|&s| s as usize <= e) - 1, k));
+                let owner = nl.start.partition_point(|&s| s as usize <= e) - 1;
+                if !skip(owner) {
+                    out.push((e, owner, k));
+                }
             }
         };
         let geometry = |i: usize, j: usize| {
@@ -910,12 +915,12 @@ impl Simulation {
             rule.threshold2(self.table.get(p.material[i], p.material[j]), mi * mj / (mi + mj), ri * rj / (ri + rj), ri.min(rj))
         };
         // the fast pairs within reach: (owner, partner, relative speed)
+        let mut is_fast = vec![false; n];
+        fast_particles.iter().for_each(|&k| is_fast[k] = true);
         let mut buf = vec![];
         for &k in &fast_particles {
-            entries_of(k, &mut buf);
+            entries_of(k, &|o| is_fast[o], &mut buf);
         }
-        buf.sort_unstable();
-        buf.dedup();
         let mut fast: Vec<(usize, usize, f64)> = vec![];
         for &(_, i, j) in &buf {
             if p.removed[i] || p.removed[j] {
@@ -931,7 +936,7 @@ impl Simulation {
         let mut around = vec![];
         let mut nearest = |k: usize, partner: usize| {
             around.clear();
-            entries_of(k, &mut around);
+            entries_of(k, &|_| false, &mut around);
             let pairs = around
                 .iter()
                 .map(|&(_, a, b)| if a == k { b } else { a })
@@ -998,18 +1003,17 @@ impl Simulation {
         let wall_speed = self.walls.iter().map(|w| w.max_normal_speed()).fold(0.0, f64::max);
         let mut v = 0.0f64;
         buf.clear();
+        let mask = &sub.mask;
         for i in 0..n {
-            if sub.mask[i] {
+            if mask[i] {
                 sub.active.push(i as u32);
                 v = v.max(p.vel[i].norm() + wall_speed);
-                entries_of(i, &mut buf);
+                entries_of(i, &|o| mask[o], &mut buf);
             }
         }
         if sub.active.is_empty() {
             return 0;
         }
-        buf.sort_unstable();
-        buf.dedup();
         for &(e, i, j) in &buf {
             if p.removed[i] || p.removed[j] {
                 continue;
