@@ -11,7 +11,9 @@ k_N = 25 N/m for the rare slow contacts: its scale heights must match the hard-s
 theory (seeds 11-13 here, either integrator, 25 s), hence 50 s: the comparison of two runs then
 has a standard error near 1.6%. Its energy (leapfrog kicks around the event-driven
 drift, soft contacts for approaches slower than about 0.03 m/s) is conserved to 1e-3, a bound set
-after a first measurement of 6.2e-4.
+after a first measurement of 6.2e-4. Both hybrid rules: impulses for every fast approach, and
+`hybrid-substeps = true` (a fast approach onto a grain with a third body within reach, e.g. one
+resting on the floor, is a soft contact sub-stepped at its own dt).
 """
 import subprocess
 
@@ -54,9 +56,10 @@ def test_scale_heights_match_the_isothermal_atmosphere(hard_run, tmp_path):
     assert plot.stat().st_size > 10_000
 
 
-def test_hybrid_matches_the_hard_sphere_atmosphere(hard_run, tmp_path):
+@pytest.mark.parametrize("substeps", [False, True])
+def test_hybrid_matches_the_hard_sphere_atmosphere(hard_run, tmp_path, substeps):
     text = (ROOT / "scenes" / "model-atmosphere.toml").read_text()
-    text = text.replace('integrator = "hard"', 'integrator = "hybrid"\ndt-fraction = 0.05')
+    text = text.replace('integrator = "hard"', f'integrator = "hybrid"\ndt-fraction = 0.05\nhybrid-substeps = {str(substeps).lower()}')
     text = "\n".join('dt = "auto"' if line.startswith("dt = ") else line for line in text.splitlines()) + "\n"
     text = text.replace("restitution = 1.0", "restitution = 1.0\nstiffness = 25.0")
     assert text.count("stiffness = 25.0") == 3 and 'dt = "auto"' in text

@@ -215,6 +215,11 @@ impl SubRegion {
     }
 }
 
+/// Deepest overlap, as a fraction of the smaller radius, that a fast approach may reach as a
+/// sub-stepped soft contact ([`Simulation::fast_region`]): beyond it the springs are too soft for
+/// the impact and it stays an impulse (a quarter radius, the overlap advice's bound).
+const SOFT_REACH: f64 = 0.25;
+
 /// Most sub-steps a hybrid step takes ([`Simulation::fast_region`]).
 const MAX_SUBSTEPS: usize = 64;
 
@@ -862,10 +867,11 @@ impl Simulation {
     /// is a binary impact (an impulse of the event loop) only if neither member can reach a
     /// third body (another particle or a wall) while the impact lasts, that is within the
     /// overlap it reaches: x_h (u / u_h) for Hooke, x_h (u / u_h)^(4/5) for Hertz, x_h the
-    /// threshold overlap. Otherwise both members join the region, and so does the other member
-    /// of a fast pair with one member in it, until no more join. Returns the number of
-    /// sub-steps (0: no region; the step is the plain hybrid's): for Hertz contacts, whose
-    /// duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the fastest relative speed v of
+    /// threshold overlap; or if that overlap would pass a quarter of the smaller radius
+    /// ([`SOFT_REACH`]: springs too soft for the impact). Otherwise both members join the
+    /// region, and so does the other member of a fast pair with one member in it, until no more
+    /// join. Returns the number of sub-steps (0: no region; the step is the plain hybrid's):
+    /// for Hertz contacts, whose duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the fastest relative speed v of
     /// the region's pairs and walls against the scene's lowest threshold u_min (dt resolves a
     /// contact at u_min); for Hooke contacts, whose duration does not depend on the speed, 1.
     ///
@@ -957,7 +963,7 @@ impl Simulation {
                     crate::material::NormalLaw::Hooke => ratio.sqrt(),
                     crate::material::NormalLaw::Hertz => ratio.powf(0.4),
                 };
-            if nearest(i, j) < reach || nearest(j, i) < reach {
+            if reach <= SOFT_REACH * p.radius[i].min(p.radius[j]) && (nearest(i, j) < reach || nearest(j, i) < reach) {
                 sub.mask[i] |= !still(i);
                 sub.mask[j] |= !still(j);
             }
@@ -982,7 +988,7 @@ impl Simulation {
                         crate::material::NormalLaw::Hooke => ratio.sqrt(),
                         crate::material::NormalLaw::Hertz => ratio.powf(0.4),
                     };
-                if nearest(k, k) < reach {
+                if reach <= SOFT_REACH * p.radius[k] && nearest(k, k) < reach {
                     sub.mask[k] = true;
                 }
             }

@@ -28,8 +28,10 @@
 //! sub-steps, each step first finds the region of fast approaches that are not binary
 //! (`Simulation::fast_region`): a pair whose relative speed u exceeds u_h / 2 is fast, and it is
 //! an impact only if neither member has a third body (particle or wall) within the overlap the
-//! impact reaches, x_h (u / u_h) for Hooke and x_h (u / u_h)^(4/5) for Hertz; otherwise both
-//! members join the region, as does the other member of any fast pair with one member in it.
+//! impact reaches, x_h (u / u_h) for Hooke and x_h (u / u_h)^(4/5) for Hertz, or if that
+//! overlap would pass a quarter of the smaller radius (springs too soft for the impact: an
+//! impulse is then the better model); otherwise both members join the region, as does the other
+//! member of any fast pair with one member in it.
 //! The region takes no impulses: its grains take m leapfrog sub-steps of dt / m with the soft
 //! contact forces of their pairs and walls (springs advanced by the sub-step), their partners
 //! outside standing on their own straight paths through the step; m = ceil((v / u_min)^(1/5))
@@ -40,8 +42,10 @@
 //! integrate it, at its own dt, and the result converges to the soft-sphere one; a pair across
 //! the region's edge takes the sub-steps' impulses on one side and the step's end-point kicks on
 //! the other, so momentum is kept to second order in dt rather than to round-off. Off by default:
-//! a fast impact into a bed then compresses its springs as far as a soft contact would (x_h
-//! (u / u_h)^(4/5)), which a soft material at high speed may not allow.
+//! a fast impact into a bed then compresses its springs as far as a soft contact would (up to a
+//! quarter radius), so a scene whose springs were chosen soft for the hybrid's impulses (the
+//! model atmosphere's 25 N/m) changes its model, though its scale heights stay within 5%
+//! (tests/python/test_model_atmosphere.py).
 
 use crate::material::{NormalLaw, PairParams, PairTable};
 use crate::state::Particles;
