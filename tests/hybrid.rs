@@ -8,6 +8,9 @@
 //! - Dense limit: a settling bed in which nothing is fast runs bit for bit as under
 //!   `integrator = "soft"`.
 //! - The automatic dt of a Hertz scene is set at the threshold speed, not the fastest impact.
+//! - Sub-steps (`hybrid-substeps = true`): a 10 m/s impact into a block of touching grains
+//!   converges to the soft-sphere answer where impulses keep a 26% error; momentum is kept to
+//!   second order in dt; the result does not depend on the thread count.
 
 use dem_core::{Scene, Simulation, V3};
 use dem_suite::{material, scene, sim, v};
@@ -138,21 +141,25 @@ radius = 0.008
     )
 }
 
+/// Both hybrid rules: with `hybrid-substeps` a region found here is stepped in one sub-step
+/// (Hooke contacts), which is the soft step.
 #[test]
 fn a_slow_dense_bed_runs_exactly_as_under_soft_spheres() {
     let mut soft = sim(&bed("soft"));
-    let mut hyb = sim(&bed("hybrid"));
-    assert_eq!(soft.dt, hyb.dt);
     let steps = (0.1 / soft.dt) as u64;
     soft.steps(steps).unwrap();
-    for _ in 0..steps {
-        hyb.step().unwrap(); // cut into single steps: the hybrid has no fused passes
-    }
-    assert_eq!(hyb.hard_counts().unwrap().pair + hyb.hard_counts().unwrap().wall, 0, "nothing here is fast");
     assert!(soft.observe().contacts > 100, "the bed must have settled into contacts");
-    for i in 0..soft.particles.len() {
-        assert_eq!(soft.particles.pos[i], hyb.particles.pos[i], "particle {i}");
-        assert_eq!(soft.particles.omega[i], hyb.particles.omega[i], "particle {i}");
+    for text in [bed("hybrid"), bed("hybrid").replace("seed = 3", "seed = 3\nhybrid-substeps = true")] {
+        let mut hyb = sim(&text);
+        assert_eq!(soft.dt, hyb.dt);
+        for _ in 0..steps {
+            hyb.step().unwrap(); // cut into single steps: the hybrid has no fused passes
+        }
+        assert_eq!(hyb.hard_counts().unwrap().pair + hyb.hard_counts().unwrap().wall, 0, "nothing here is fast");
+        for i in 0..soft.particles.len() {
+            assert_eq!(soft.particles.pos[i], hyb.particles.pos[i], "particle {i}");
+            assert_eq!(soft.particles.omega[i], hyb.particles.omega[i], "particle {i}");
+        }
     }
 }
 

@@ -871,9 +871,10 @@ impl Simulation {
     /// ([`SOFT_REACH`]: springs too soft for the impact). Otherwise both members join the
     /// region, and so does the other member of a fast pair with one member in it, until no more
     /// join. Returns the number of sub-steps (0: no region; the step is the plain hybrid's):
-    /// for Hertz contacts, whose duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the fastest relative speed v of
-    /// the region's pairs and walls against the scene's lowest threshold u_min (dt resolves a
-    /// contact at u_min); for Hooke contacts, whose duration does not depend on the speed, 1.
+    /// for Hertz contacts, whose duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the
+    /// fastest relative speed v of the region's pairs and walls against the scene's lowest
+    /// threshold u_min (dt resolves a contact at u_min); for Hooke contacts, whose duration does
+    /// not depend on the speed, 1.
     ///
     /// Only particles faster than u_min / 4 can be in a fast pair, so a scene at rest pays one
     /// pass over the speeds.
@@ -1064,12 +1065,11 @@ impl Simulation {
         let at_t1: Vec<V3> = self.sub.partners.iter().map(|&s| p.pos[s as usize]).collect();
         let extra = self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..]));
         for k in 1..=m {
+            if k > 1 {
+                kick_some(p, &self.sub.active, 0.5 * delta);
+            }
             for &i in &self.sub.active {
                 let i = i as usize;
-                if k > 1 {
-                    p.vel[i] += p.force[i] * (0.5 * delta / p.mass[i]);
-                    p.omega[i] += p.torque[i] * (0.5 * delta / p.inertia[i]);
-                }
                 let v = p.vel[i];
                 p.pos[i] += v * delta;
                 self.domain.wrap(&mut p.pos[i]);
@@ -1112,11 +1112,7 @@ impl Simulation {
                 sub: self.sub.ctx(),
             };
             self.kernel.sub_forces(&ctx, &self.sub.entries, &self.sub.active, extra, &mut p.force, &mut p.torque);
-            for &i in &self.sub.active {
-                let i = i as usize;
-                p.vel[i] += p.force[i] * (0.5 * delta / p.mass[i]);
-                p.omega[i] += p.torque[i] * (0.5 * delta / p.inertia[i]);
-            }
+            kick_some(p, &self.sub.active, 0.5 * delta);
         }
         for (&s, x) in self.sub.partners.iter().zip(&at_t1) {
             p.pos[s as usize] = *x;
@@ -1136,13 +1132,7 @@ impl Simulation {
 
     /// The region's closing half kick is of the sub-step: takes back the rest of the step's.
     fn sub_close(&mut self) {
-        let p = &mut self.particles;
-        let back = 0.5 * (self.dt - self.sub.delta);
-        for &i in &self.sub.active {
-            let i = i as usize;
-            p.vel[i] -= p.force[i] * (back / p.mass[i]);
-            p.omega[i] -= p.torque[i] * (back / p.inertia[i]);
-        }
+        kick_some(&mut self.particles, &self.sub.active, -0.5 * (self.dt - self.sub.delta));
         self.sub.delta = 0.0;
     }
 
@@ -1407,6 +1397,15 @@ impl Simulation {
             sub: None,
         };
         self.kernel.contacts(&ctx)
+    }
+}
+
+/// A kick of `h` seconds for the particles `idx`: v += F / m h, w += T / I h.
+fn kick_some(p: &mut Particles, idx: &[u32], h: f64) {
+    for &i in idx {
+        let i = i as usize;
+        p.vel[i] += p.force[i] * (h / p.mass[i]);
+        p.omega[i] += p.torque[i] * (h / p.inertia[i]);
     }
 }
 
