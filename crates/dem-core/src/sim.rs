@@ -307,7 +307,8 @@ impl Simulation {
             return "hard spheres (eps_n, eps_t impulses; exact parabolas between impacts)".into();
         }
         if let Some(h) = self.hybrid.as_ref().and_then(|h| h.hybrid) {
-            return format!("hybrid: {}; approaches faster than a {} % overlap are eps_n, eps_t impulses", self.kernel.describe(), 100.0 * h.overlap);
+            let sub = if h.substep { " but for those onto grains with a third body within reach, which are sub-stepped soft contacts" } else { "" };
+            return format!("hybrid: {}; approaches faster than a {} % overlap are eps_n, eps_t impulses{sub}", self.kernel.describe(), 100.0 * h.overlap);
         }
         self.kernel.describe()
     }
