@@ -313,22 +313,46 @@ fn grazing_a_curved_wall_is_not_an_endless_search() {
 /// Hertz spheres (no field): a fast impact onto grains with lasting contacts. `sub`: the value of
 /// `hybrid-substeps` (None: the soft integrator). Returns the simulation after `duration` s.
 fn block_impact(sub: Option<bool>, fraction: f64, duration: f64) -> Simulation {
+    let mat = material("m", "normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = 0.5\nfriction = 0.3");
+    block(sub, &mat, 10.0, &format!("dt-fraction = {fraction}\nimpact-speed = 10.0"), duration)
+}
+
+/// The block of [`block_impact`] of material `mat`, struck at `speed`, with `extra` simulation
+/// keys.
+fn block(sub: Option<bool>, mat: &str, speed: f64, extra: &str, duration: f64) -> Simulation {
     let integ = match sub {
         Some(on) => format!("integrator = \"hybrid\"\nhybrid-substeps = {on}"),
         None => "integrator = \"soft\"".into(),
     };
     let top = 7.0 * R;
     let text = format!(
-        "[simulation]\n{integ}\ndt = \"auto\"\ndt-fraction = {fraction}\nimpact-speed = 10.0\nduration = 1.0\n\n{}\n\
+        "[simulation]\n{integ}\ndt = \"auto\"\n{extra}\nduration = 1.0\n\n{mat}\n\
          [[particles]]\nmaterial = \"m\"\nradius = {R}\nlattice = {{ min = [0.0, 0.0, 0.0], max = [0.012, 0.012, 0.008], spacing = {} }}\n\n\
-         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [[0.0, 0.0, -10.0]]\n",
-        material("m", "normal = \"hertz\"\nyoung-modulus = 1.0e8\npoisson-ratio = 0.3\nrestitution = 0.5\nfriction = 0.3"),
+         [[particles]]\nmaterial = \"m\"\nradius = {R}\npositions = [{}]\nvelocities = [[0.0, 0.0, {}]]\n",
         2.0 * R,
-        v(V3::new(5.0 * R, 5.0 * R, top + 2.0 * R + 2e-5))
+        v(V3::new(5.0 * R, 5.0 * R, top + 2.0 * R + 2e-5)),
+        -speed
     );
     let mut s = sim(&text);
     s.steps((duration / s.dt).round() as u64).expect("steps");
     s
+}
+
+/// With Hooke contacts (one sub-step: their duration does not depend on the speed) and the only
+/// fast approach onto grains in contact, the sub-stepped hybrid is the soft integrator bit for
+/// bit: the region's contacts are soft contacts at the soft dt, from the step before they touch
+/// (a pass at a step's end feels a contact that begins within half a step after it). The impulse
+/// rule is not (one impulse).
+#[test]
+fn with_one_substep_the_region_is_integrated_as_by_soft_spheres() {
+    let mat = material("m", "stiffness = 1.0e4\nrestitution = 0.5\nfriction = 0.5\nrolling-friction = 0.1");
+    let run = |sub: Option<bool>| block(sub, &mat, 3.0, "", 2e-3);
+    let (soft, sub, imp) = (run(None), run(Some(true)), run(Some(false)));
+    assert_eq!(soft.dt, sub.dt);
+    assert_eq!(sub.hard_counts().map(|c| c.pair + c.wall), Some(0));
+    assert!(imp.hard_counts().unwrap().pair > 0, "the scene must make the impulse rule act");
+    assert_eq!(dem_suite::bits(&soft), dem_suite::bits(&sub), "sub-stepped hybrid against soft spheres");
+    assert_ne!(dem_suite::bits(&soft), dem_suite::bits(&imp));
 }
 
 /// The mixed scene of the issue in small: with `hybrid-substeps`, the fast impact onto grains in
@@ -336,9 +360,9 @@ fn block_impact(sub: Option<bool>, fraction: f64, duration: f64) -> Simulation {
 /// soft-sphere answer; as impulses (`hybrid-substeps = false`) it keeps an error no dt removes.
 /// Errors at 0.3 ms against soft spheres at t_c / 800 (t_c at 10 m/s), kinetic energy and the
 /// projectile's height / R. Measured (2026-12-14): t_c / 50, soft (5.0e-4, 1.7e-5), substeps
-/// (8.7e-5, 2.1e-4), impulses (0.26, 0.067); t_c / 200, soft (4.4e-5, 3.0e-5), substeps
-/// (2.5e-5, 8.5e-6), impulses (0.26, 0.067). The bounds: 1e-3 for both (12 times below the
-/// impulses' depth error and 260 below their energy error, 5 times above the largest measured).
+/// (3.5e-4, 2.1e-4), impulses (0.26, 0.067); t_c / 200, soft (4.4e-5, 3.0e-5), substeps
+/// (2.5e-5, 8.5e-6), impulses (0.26, 0.067). The bounds: 1e-3 for both (67 times below the
+/// impulses' depth error and 260 below their energy error, 3 times above the largest measured).
 #[test]
 fn substeps_lift_the_impulse_floor_on_a_fast_impact_into_a_block() {
     let t = 3e-4;

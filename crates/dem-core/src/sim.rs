@@ -864,7 +864,8 @@ impl Simulation {
     }
 
     /// The region a hybrid step sub-steps, from the state at the step's start. A pair within
-    /// reach is fast when its relative speed u exceeds half its threshold speed u_h; a fast pair
+    /// reach (a gap below twice its relative speed times dt: the step's pass at its end already
+    /// feels a contact that begins within half a step after it) is fast when its relative speed u exceeds half its threshold speed u_h; a fast pair
     /// is a binary impact (an impulse of the event loop) only if neither member can reach a
     /// third body (another particle or a wall) while the impact lasts, that is within the
     /// overlap it reaches: x_h (u / u_h) for Hooke, x_h (u / u_h)^(4/5) for Hertz, x_h the
@@ -935,7 +936,7 @@ impl Simulation {
                 continue;
             }
             let (gap, u) = geometry(i, j);
-            if gap < u * self.dt && u * u > 0.25 * threshold2(i, j) {
+            if gap < 2.0 * u * self.dt && u * u > 0.25 * threshold2(i, j) {
                 fast.push((i, j, u));
             }
         }
@@ -980,7 +981,7 @@ impl Simulation {
                 let Some(sp) = at.closest(&p.pos[k], f64::INFINITY) else { continue };
                 let u = (p.vel[k] - at.velocity_at(&sp.point)).norm();
                 let u2 = rule.threshold2(self.table.wall(w, p.material[k]), p.mass[k], p.radius[k], p.radius[k]);
-                if sp.dist - p.radius[k] >= u * self.dt || u * u <= 0.25 * u2 {
+                if sp.dist - p.radius[k] >= 2.0 * u * self.dt || u * u <= 0.25 * u2 {
                     continue;
                 }
                 let ratio = (u * u / u2).max(1.0);
@@ -1028,7 +1029,7 @@ impl Simulation {
             }
             sub.entries.push([i as u32, j as u32, e as u32]);
             let (gap, u) = geometry(i, j);
-            if gap < u * self.dt {
+            if gap < 2.0 * u * self.dt {
                 v = v.max(u);
             }
             for k in [i, j] {
