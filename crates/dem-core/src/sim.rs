@@ -308,7 +308,11 @@ impl Simulation {
         }
         if let Some(h) = self.hybrid.as_ref().and_then(|h| h.hybrid) {
             let sub = if h.substep { " but for those onto grains with a third body within reach, which are sub-stepped soft contacts" } else { "" };
-            return format!("hybrid: {}; approaches faster than a {} % overlap are eps_n, eps_t impulses{sub}", self.kernel.describe(), 100.0 * h.overlap);
+            return format!(
+                "hybrid: {}; approaches faster than a {} % overlap are eps_n, eps_t impulses{sub}",
+                self.kernel.describe(),
+                100.0 * h.overlap
+            );
         }
         self.kernel.describe()
     }
@@ -802,11 +806,16 @@ impl Simulation {
             let t0 = Instant::now();
             // the sub-stepped particles' opening half kick is of the sub-step, and they keep their
             // start positions through the event loop (which leaves them alone)
-            let held: Vec<(V3, V3, V3)> = self.sub.active.iter().map(|&i| {
-                let i = i as usize;
-                let (p, hd) = (&self.particles, 0.5 * self.sub.delta);
-                (p.pos[i], p.vel[i] + p.force[i] * (hd / p.mass[i]), p.omega[i] + p.torque[i] * (hd / p.inertia[i]))
-            }).collect();
+            let held: Vec<(V3, V3, V3)> = self
+                .sub
+                .active
+                .iter()
+                .map(|&i| {
+                    let i = i as usize;
+                    let (p, hd) = (&self.particles, 0.5 * self.sub.delta);
+                    (p.pos[i], p.vel[i] + p.force[i] * (hd / p.mass[i]), p.omega[i] + p.torque[i] * (hd / p.inertia[i]))
+                })
+                .collect();
             ss::kick(&mut self.particles, self.dt, self.special_walls.then_some(&self.frozen[..]));
             self.times.drift += t0.elapsed().as_secs_f64();
             let mut w = World {

@@ -196,7 +196,15 @@ pub trait StepKernel: Send + Sync {
     /// advanced by the sub-step; written to `force` and `torque` of the active particles (the
     /// uniform field and `extra` included), the other particles' left alone.
     #[allow(clippy::too_many_arguments)]
-    fn sub_forces(&mut self, ctx: &ForceCtx, entries: &[[u32; 3]], active: &[u32], extra: Option<(&[V3], &[V3])>, force: &mut [V3], torque: &mut [V3]);
+    fn sub_forces(
+        &mut self,
+        ctx: &ForceCtx,
+        entries: &[[u32; 3]],
+        active: &[u32],
+        extra: Option<(&[V3], &[V3])>,
+        force: &mut [V3],
+        torque: &mut [V3],
+    );
     /// The law combination, e.g. "hooke + tangential spring".
     fn describe(&self) -> String;
     /// Bytes of history per pair entry.
@@ -525,7 +533,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn wall(&self, b: &Body, table: &PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed, h: &mut Hist<T, R, W>, e: bool, impacts: bool) -> Option<(Out, f64)> {
+    fn wall(
+        &self,
+        b: &Body,
+        table: &PairTable,
+        dt: f64,
+        v_max: f64,
+        w: usize,
+        wall: &Placed,
+        h: &mut Hist<T, R, W>,
+        e: bool,
+        impacts: bool,
+    ) -> Option<(Out, f64)> {
         let reach = b.r + (v_max + wall.normal_speed) * dt;
         let sp = wall.closest(&b.x, reach)?;
         let x = b.r - sp.dist;
@@ -782,7 +801,15 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.touch.clear();
     }
 
-    fn sub_forces(&mut self, ctx: &ForceCtx, entries: &[[u32; 3]], active: &[u32], extra: Option<(&[V3], &[V3])>, force: &mut [V3], torque: &mut [V3]) {
+    fn sub_forces(
+        &mut self,
+        ctx: &ForceCtx,
+        entries: &[[u32; 3]],
+        active: &[u32],
+        extra: Option<(&[V3], &[V3])>,
+        force: &mut [V3],
+        torque: &mut [V3],
+    ) {
         let Some((sub, dt)) = ctx.sub else { return };
         let k = self.laws;
         for &i in active {
