@@ -13,7 +13,7 @@
 //! - `gas-energy`: 1000 elastic frictionless spheres in a periodic box for 5 ms; error max |dE| / E,
 //!   stiff soft spheres (Hooke, e = 1) against hard spheres;
 //! - `impact-bed`: a projectile into a bed of touching spheres (the hybrid issue's mixed scene),
-//!   soft against hybrid ([`impact_bed`]);
+//!   soft against the hybrid with impulses and with `hybrid-substeps` ([`impact_bed`]);
 //! - `packing-fraction`: a settled pile's packing fraction ([`packing_fraction`]).
 //!
 //! Wall time is the stepping only, the fastest of three runs (the machine is shared).
@@ -203,8 +203,9 @@ fn gas_energy() -> Vec<Row> {
 /// soft spheres, then hit from above at the centre by one more sphere at 10 m/s; error
 /// |E_k(T) / E_k,ref(T) - 1|, the kinetic energy 1 ms after the first touch, against soft
 /// spheres at t_c / 800 (t_c at the projectile's speed). Soft spheres take dt from the
-/// projectile's speed; the hybrid from its threshold speed (faster impacts from outside a lasting
-/// contact are impulses).
+/// projectile's speed; the hybrid from its threshold speed: as impulses (rows "hybrid") or, with
+/// `hybrid-substeps = true` (rows "substep"), as soft contacts of a sub-stepped region when the
+/// struck grain has other grains within the impact's reach.
 fn impact_bed() -> Vec<Row> {
     let side = 12.0 * R;
     let walls = format!(
