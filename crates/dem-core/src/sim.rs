@@ -877,8 +877,7 @@ impl Simulation {
     /// feels a contact that begins within half a step after it) is fast when its relative speed u exceeds half its threshold speed u_h; a fast pair
     /// is a binary impact (an impulse of the event loop) only if neither member can reach a
     /// third body (another particle or a wall) while the impact lasts, that is within the
-    /// overlap it reaches: x_h (u / u_h) for Hooke, x_h (u / u_h)^(4/5) for Hertz, x_h the
-    /// threshold overlap; or if that overlap would pass a quarter of the smaller radius
+    /// overlap it reaches ([`Hybrid::impact_overlap`]); or if that overlap would pass a quarter of the smaller radius
     /// ([`SOFT_REACH`]: springs too soft for the impact). Otherwise both members join the
     /// region, and so does the other member of a fast pair with one member in it, until no more
     /// join. Returns the number of sub-steps (0: no region; the step is the plain hybrid's):
@@ -939,14 +938,16 @@ impl Simulation {
         for &k in &fast_particles {
             entries_of(k, &|o| is_fast[o], &mut buf);
         }
-        let mut fast: Vec<(usize, usize, f64)> = vec![];
+        // (owner, partner, relative speed, squared threshold)
+        let mut fast: Vec<(usize, usize, f64, f64)> = vec![];
         for &(_, i, j) in &buf {
             if p.removed[i] || p.removed[j] {
                 continue;
             }
             let (gap, u) = geometry(i, j);
-            if gap < 2.0 * u * self.dt && u * u > 0.25 * threshold2(i, j) {
-                fast.push((i, j, u));
+            let u2 = threshold2(i, j);
+            if gap < 2.0 * u * self.dt && u * u > 0.25 * u2 {
+                fast.push((i, j, u, u2));
             }
         }
         let placed: Vec<_> = self.walls.iter().map(|w| w.at(self.step_count as f64 * self.dt)).collect();
@@ -967,15 +968,10 @@ impl Simulation {
                 .fold(f64::INFINITY, f64::min);
             pairs.min(walls)
         };
-        for &(i, j, u) in &fast {
-            let ratio = (u * u / threshold2(i, j)).max(1.0);
-            let reach = rule.overlap
-                * p.radius[i].min(p.radius[j])
-                * match rule.law {
-                    crate::material::NormalLaw::Hooke => ratio.sqrt(),
-                    crate::material::NormalLaw::Hertz => ratio.powf(0.4),
-                };
-            if reach <= SOFT_REACH * p.radius[i].min(p.radius[j]) && (nearest(i, j) < reach || nearest(j, i) < reach) {
+        for &(i, j, u, u2) in &fast {
+            let r_min = p.radius[i].min(p.radius[j]);
+            let reach = rule.impact_overlap(u, u2, r_min);
+            if reach <= SOFT_REACH * r_min && (nearest(i, j) < reach || nearest(j, i) < reach) {
                 sub.mask[i] |= !still(i);
                 sub.mask[j] |= !still(j);
             }
@@ -993,13 +989,7 @@ impl Simulation {
                 if sp.dist - p.radius[k] >= 2.0 * u * self.dt || u * u <= 0.25 * u2 {
                     continue;
                 }
-                let ratio = (u * u / u2).max(1.0);
-                let reach = rule.overlap
-                    * p.radius[k]
-                    * match rule.law {
-                        crate::material::NormalLaw::Hooke => ratio.sqrt(),
-                        crate::material::NormalLaw::Hertz => ratio.powf(0.4),
-                    };
+                let reach = rule.impact_overlap(u, u2, p.radius[k]);
                 if reach <= SOFT_REACH * p.radius[k] && nearest(k, k) < reach {
                     sub.mask[k] = true;
                 }
@@ -1007,7 +997,7 @@ impl Simulation {
         }
         loop {
             let mut grew = false;
-            for &(i, j, _) in &fast {
+            for &(i, j, ..) in &fast {
                 if sub.mask[i] != sub.mask[j] && !still(i) && !still(j) {
                     sub.mask[i] = true;
                     sub.mask[j] = true;

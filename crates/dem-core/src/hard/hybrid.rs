@@ -94,4 +94,19 @@ impl Hybrid {
             NormalLaw::Hertz => 0.8 * pp.k_n * r_star.sqrt() * x * x * x.sqrt() / mu,
         }
     }
+
+    /// The deepest overlap, m, of a soft contact closing at `u` whose squared threshold speed is
+    /// `u2` (at least the threshold overlap x_h = `overlap` x `r_min`): the undamped contact's
+    /// energy balance scaled from the threshold, x_h (u / u_h) for Hooke, x_h (u / u_h)^(4/5)
+    /// for Hertz.
+    #[inline]
+    pub fn impact_overlap(&self, u: f64, u2: f64, r_min: f64) -> f64 {
+        let ratio = (u * u / u2).max(1.0);
+        self.overlap
+            * r_min
+            * match self.law {
+                NormalLaw::Hooke => ratio.sqrt(),
+                NormalLaw::Hertz => ratio.powf(0.4),
+            }
+    }
 }
