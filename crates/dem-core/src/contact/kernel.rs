@@ -554,6 +554,50 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 }
 
+impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
+    /// Pass 2's wall contacts of one particle `b` (its candidates `walls`, history slots from
+    /// `base`), added to `fi`, `ti` in candidate order; `sub`: one of the hybrid's sub-stepped
+    /// particles. Kept out of line: most particles have no wall candidate, and the contact code
+    /// inlined would make the particle loop several times longer.
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn walls_of(
+        &self,
+        c: &FinishCtx,
+        b: &Body,
+        walls: std::ops::Range<usize>,
+        base: usize,
+        placed: &[Placed],
+        wh: &mut [Hist<T, R, W>],
+        wt: &mut [bool],
+        sub: bool,
+        mut fi: V3,
+        mut ti: V3,
+    ) -> (V3, V3) {
+        let (wall_dt, impacts) = match c.sub {
+            Some((_, d)) if sub && c.dt > 0.0 => (d, false),
+            _ => (c.dt, true),
+        };
+        for g in walls {
+            let (w, slot) = (c.nl.wall_ids[g] as usize, g - base);
+            match self.wall(b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
+                Some((o, _)) => {
+                    fi += o.f;
+                    ti += o.tp;
+                    wt[slot] = true;
+                }
+                None if wt[slot] => {
+                    // the contact ended: forget its history
+                    wh[slot] = Default::default();
+                    wt[slot] = false;
+                }
+                None => {}
+            }
+        }
+        (fi, ti)
+    }
+}
+
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
@@ -694,27 +738,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let m = c.mass[i];
                     let mut fi = c.gravity * m;
                     let mut ti = V3::zeros();
-                    let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                    let base = nl.wall_start[c0] as usize;
-                    let (wall_dt, impacts) = match c.sub {
-                        Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
-                        _ => (c.dt, true),
-                    };
-                    for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
-                        let (w, slot) = (nl.wall_ids[g] as usize, g - base);
-                        match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
-                            Some((o, _)) => {
-                                fi += o.f;
-                                ti += o.tp;
-                                wt[slot] = true;
-                            }
-                            None if wt[slot] => {
-                                // the contact ended: forget its history
-                                wh[slot] = Default::default();
-                                wt[slot] = false;
-                            }
-                            None => {}
-                        }
+                    let walls = nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize;
+                    if !walls.is_empty() {
+                        let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
+                        let base = nl.wall_start[c0] as usize;
+                        let sub = c.sub.is_some_and(|(s, _)| s[i]);
+                        (fi, ti) = k.walls_of(c, &b, walls, base, &placed, wh, wt, sub, fi, ti);
                     }
                     // pairs with partners in earlier blocks, in entry order
                     for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
