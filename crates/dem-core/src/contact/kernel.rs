@@ -485,8 +485,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
                 for a in 0..3 {
                     b.d[a][l] = d[a];
-                    b.s[a][l] = s[a];
-                    b.th[a][l] = th[a];
+                    // (the springs' lanes only where the laws have them: no dead stores)
+                    if FRICTION {
+                        b.s[a][l] = s[a];
+                    }
+                    if R::SPRING {
+                        b.th[a][l] = th[a];
+                    }
                 }
                 b.r2[l] = r2;
                 b.len = l + keep as usize;
@@ -625,7 +630,13 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             }
             (b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (ctx.radius[i], ctx.radius[j], ctx.mass[i], ctx.mass[j]);
             let p = ctx.table.get(ctx.material[i], ctx.material[j]);
-            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
+            (b.k_n[l], b.damp[l]) = (p.k_n, p.damp_n);
+            if FRICTION {
+                (b.k_t[l], b.ct[l], b.mu_s[l]) = (p.k_t, p.ct_frac, p.mu_s);
+            }
+            if R::SPRING {
+                b.mu_r[l] = p.mu_r;
+            }
         }
         match (R::SPRING, N::HERTZ) {
             (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false>(b, ctx.dt),
@@ -639,7 +650,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             if !b.ok[k] {
                 continue; // its history was cleared by the gather
             }
-            if b.x[k] > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && self.deep.is_none() {
+            if b.x[k] > crate::OVERLAP_LIMIT * b.ri[k].min(b.rj[k]) && self.deep.is_none() {
                 *self.deep = Some((i as u32, j as u32));
             }
             let (f, tp, tn) = batch::out(b, k);
