@@ -485,13 +485,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
                 for a in 0..3 {
                     b.d[a][l] = d[a];
-                    // (the springs' lanes only where the laws have them: no dead stores)
-                    if FRICTION {
-                        b.s[a][l] = s[a];
-                    }
-                    if R::SPRING {
-                        b.th[a][l] = th[a];
-                    }
+                    b.s[a][l] = s[a];
+                    b.th[a][l] = th[a];
                 }
                 b.r2[l] = r2;
                 b.len = l + keep as usize;
@@ -559,50 +554,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 }
 
-impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
-    /// Pass 2's wall contacts of one particle `b` (its candidates `walls`, history slots from
-    /// `base`), added to `fi`, `ti` in candidate order; `sub`: one of the hybrid's sub-stepped
-    /// particles. Kept out of line: most particles have no wall candidate, and the contact code
-    /// inlined would make the particle loop several times longer.
-    #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
-    fn walls_of(
-        &self,
-        c: &FinishCtx,
-        b: &Body,
-        walls: std::ops::Range<usize>,
-        base: usize,
-        placed: &[Placed],
-        wh: &mut [Hist<T, R, W>],
-        wt: &mut [bool],
-        sub: bool,
-        mut fi: V3,
-        mut ti: V3,
-    ) -> (V3, V3) {
-        let (wall_dt, impacts) = match c.sub {
-            Some((_, d)) if sub && c.dt > 0.0 => (d, false),
-            _ => (c.dt, true),
-        };
-        for g in walls {
-            let (w, slot) = (c.nl.wall_ids[g] as usize, g - base);
-            match self.wall(b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
-                Some((o, _)) => {
-                    fi += o.f;
-                    ti += o.tp;
-                    wt[slot] = true;
-                }
-                None if wt[slot] => {
-                    // the contact ended: forget its history
-                    wh[slot] = Default::default();
-                    wt[slot] = false;
-                }
-                None => {}
-            }
-        }
-        (fi, ti)
-    }
-}
-
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
@@ -630,13 +581,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             }
             (b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (ctx.radius[i], ctx.radius[j], ctx.mass[i], ctx.mass[j]);
             let p = ctx.table.get(ctx.material[i], ctx.material[j]);
-            (b.k_n[l], b.damp[l]) = (p.k_n, p.damp_n);
-            if FRICTION {
-                (b.k_t[l], b.ct[l], b.mu_s[l]) = (p.k_t, p.ct_frac, p.mu_s);
-            }
-            if R::SPRING {
-                b.mu_r[l] = p.mu_r;
-            }
+            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
         }
         match (R::SPRING, N::HERTZ) {
             (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false>(b, ctx.dt),
@@ -650,7 +595,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             if !b.ok[k] {
                 continue; // its history was cleared by the gather
             }
-            if b.x[k] > crate::OVERLAP_LIMIT * b.ri[k].min(b.rj[k]) && self.deep.is_none() {
+            if b.x[k] > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && self.deep.is_none() {
                 *self.deep = Some((i as u32, j as u32));
             }
             let (f, tp, tn) = batch::out(b, k);
@@ -749,12 +694,27 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let m = c.mass[i];
                     let mut fi = c.gravity * m;
                     let mut ti = V3::zeros();
-                    let walls = nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize;
-                    if !walls.is_empty() {
-                        let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                        let base = nl.wall_start[c0] as usize;
-                        let sub = c.sub.is_some_and(|(s, _)| s[i]);
-                        (fi, ti) = k.walls_of(c, &b, walls, base, &placed, wh, wt, sub, fi, ti);
+                    let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
+                    let base = nl.wall_start[c0] as usize;
+                    let (wall_dt, impacts) = match c.sub {
+                        Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
+                        _ => (c.dt, true),
+                    };
+                    for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
+                        let (w, slot) = (nl.wall_ids[g] as usize, g - base);
+                        match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
+                            Some((o, _)) => {
+                                fi += o.f;
+                                ti += o.tp;
+                                wt[slot] = true;
+                            }
+                            None if wt[slot] => {
+                                // the contact ended: forget its history
+                                wh[slot] = Default::default();
+                                wt[slot] = false;
+                            }
+                            None => {}
+                        }
                     }
                     // pairs with partners in earlier blocks, in entry order
                     for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
