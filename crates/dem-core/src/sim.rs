@@ -874,11 +874,12 @@ impl Simulation {
 
     /// The region a hybrid step sub-steps, from the state at the step's start. A pair within
     /// reach (a gap below twice its relative speed times dt: the step's pass at its end already
-    /// feels a contact that begins within half a step after it) is fast when its relative speed u exceeds half its threshold speed u_h; a fast pair
-    /// is a binary impact (an impulse of the event loop) only if neither member can reach a
-    /// third body (another particle or a wall) while the impact lasts, that is within the
-    /// overlap it reaches ([`Hybrid::impact_overlap`]); or if that overlap would pass a quarter of the smaller radius
-    /// ([`SOFT_REACH`]: springs too soft for the impact). Otherwise both members join the
+    /// feels a contact that begins within half a step after it) is fast when its relative speed
+    /// u exceeds half its threshold speed u_h; a fast pair is a binary impact (an impulse of the
+    /// event loop) only if neither member can reach a third body (another particle or a wall)
+    /// while the impact lasts, that is within the overlap it reaches
+    /// ([`Hybrid::impact_overlap`]); or if that overlap would pass a quarter of the smaller
+    /// radius ([`SOFT_REACH`]: springs too soft for the impact). Otherwise both members join the
     /// region, and so does the other member of a fast pair with one member in it, until no more
     /// join. Returns the number of sub-steps (0: no region; the step is the plain hybrid's):
     /// for Hertz contacts, whose duration goes as v^(-1/5), ceil((v / u_min)^(1/5)) for the
@@ -931,22 +932,25 @@ impl Simulation {
             let (ri, rj, mi, mj) = (p.radius[i], p.radius[j], p.mass[i], p.mass[j]);
             rule.threshold2(self.table.get(p.material[i], p.material[j]), mi * mj / (mi + mj), ri * rj / (ri + rj), ri.min(rj))
         };
-        // the fast pairs within reach: (owner, partner, relative speed)
+        // the pairs of a fast particle: (entry, owner, partner)
         let mut is_fast = vec![false; n];
         fast_particles.iter().for_each(|&k| is_fast[k] = true);
         let mut buf = vec![];
         for &k in &fast_particles {
             entries_of(k, &|o| is_fast[o], &mut buf);
         }
-        // (owner, partner, relative speed, squared threshold)
+        // the fast pairs within reach: (owner, partner, relative speed, squared threshold)
         let mut fast: Vec<(usize, usize, f64, f64)> = vec![];
         for &(_, i, j) in &buf {
             if p.removed[i] || p.removed[j] {
                 continue;
             }
             let (gap, u) = geometry(i, j);
+            if gap >= 2.0 * u * self.dt {
+                continue; // out of reach: no threshold needed
+            }
             let u2 = threshold2(i, j);
-            if gap < 2.0 * u * self.dt && u * u > 0.25 * u2 {
+            if u * u > 0.25 * u2 {
                 fast.push((i, j, u, u2));
             }
         }
