@@ -226,4 +226,9 @@ impl PairTable {
     pub fn get(&self, a: u32, b: u32) -> &PairParams {
         &self.params[a as usize * self.n + b as usize]
     }
+
+    /// The particle pairs' table as [`PairTable::get`] reads it: entry `a * n + b`, and n.
+    pub(crate) fn pairs(&self) -> (&[PairParams], usize) {
+        (&self.params, self.n)
+    }
 }

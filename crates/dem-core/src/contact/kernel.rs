@@ -461,38 +461,70 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let mut deep: Option<(u32, u32)> = None;
         let mut b = Batch::new();
         let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };
-        for i in c0..c1 {
-            let (xi, ri) = (ctx.pos[i], ctx.radius[i]);
-            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
-                let j = nl.nbr[e] as usize;
-                let kk = e - base;
-                // the gather, without a branch on the outcome (which no predictor guesses): the
-                // pair fills the next lane whether or not it is within reach, and the lane is
-                // kept (the count advances) only if it is; its history is read, then cleared,
-                // and the scatter writes it back for a pair in contact.
-                let d = ctx.domain.delta(&xi, &ctx.pos[j]);
-                let r2 = d.norm_squared();
-                let rj = ctx.radius[j];
-                let reach = (ri + rj) + ctx.v_max * ctx.dt;
-                let mut keep = r2 < reach * reach;
-                if INERT {
-                    keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
-                }
-                let l = b.len;
-                let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
-                sink.h[kk] = Default::default();
-                sink.t[kk] = false;
-                (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
-                for a in 0..3 {
-                    b.d[a][l] = d[a];
-                    b.s[a][l] = s[a];
-                    b.th[a][l] = th[a];
-                }
-                b.r2[l] = r2;
-                b.len = l + keep as usize;
-                if b.len == LANES {
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+        let (mut e, e1) = (base, nl.start[c1] as usize);
+        let vdt = ctx.v_max * ctx.dt;
+        // eight entries at a time where the machine gathers in vectors (an open box, no inert
+        // particles): the same lanes as the entry-by-entry gather below
+        #[cfg(target_arch = "x86_64")]
+        if !INERT && !ctx.domain.any_periodic() && batch::vector_gather() {
+            while e + 8 <= e1 {
+                if b.len + 8 > LANES {
                     sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
                 }
+                let l0 = b.len;
+                let (Ok(nbr), Ok(owner)) = (nl.nbr[e..e + 8].try_into(), nl.owner[e..e + 8].try_into()) else { break };
+                // SAFETY: the machine has the features (checked above).
+                if !unsafe { batch::gather8(ctx.pos, ctx.radius, nbr, owner, (e - base) as u32, vdt, &mut b) } {
+                    break; // an index out of range: the gather below reports it
+                }
+                for l in l0..b.len {
+                    let kk = b.kk[l] as usize;
+                    let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
+                    for a in 0..3 {
+                        b.s[a][l] = s[a];
+                        b.th[a][l] = th[a];
+                    }
+                }
+                for kk in e - base..e + 8 - base {
+                    sink.h[kk] = Default::default();
+                    sink.t[kk] = false;
+                }
+                e += 8;
+            }
+            if b.len == LANES {
+                sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
+            }
+        }
+        for e in e..e1 {
+            let (i, j) = (nl.owner[e] as usize, nl.nbr[e] as usize);
+            let kk = e - base;
+            // the gather, without a branch on the outcome (which no predictor guesses): the
+            // pair fills the next lane whether or not it is within reach, and the lane is
+            // kept (the count advances) only if it is; its history is read, then cleared,
+            // and the scatter writes it back for a pair in contact.
+            let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
+            let r2 = d.norm_squared();
+            let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
+            let reach = (ri + rj) + vdt;
+            let mut keep = r2 < reach * reach;
+            if INERT {
+                keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
+            }
+            let l = b.len;
+            let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
+            sink.h[kk] = Default::default();
+            sink.t[kk] = false;
+            (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
+            for a in 0..3 {
+                b.d[a][l] = d[a];
+                b.s[a][l] = s[a];
+                b.th[a][l] = th[a];
+            }
+            b.r2[l] = r2;
+            b.len = l + keep as usize;
+            if b.len == LANES {
+                sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
             }
         }
         if b.len > 0 {
@@ -570,8 +602,27 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
     /// Computes the batch's lanes and scatters them in entry order (so every sum is the scalar
     /// pass's, in its order); empties the batch.
     fn flush<N: Normal, const FRICTION: bool, const TRUNCATE: bool>(&mut self, ctx: &ForceCtx, b: &mut Batch) {
-        // the rest of the kept lanes' inputs (the gather took only what the reach test needs)
-        for l in 0..b.len {
+        // the rest of the kept lanes' inputs (the gather took only what the reach test needs),
+        // eight lanes at a time where the machine gathers in vectors
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+        let mut l0 = 0;
+        #[cfg(target_arch = "x86_64")]
+        if batch::vector_gather() {
+            let x = batch::Inputs {
+                vel: ctx.vel,
+                omega: ctx.omega,
+                radius: ctx.radius,
+                mass: ctx.mass,
+                material: ctx.material,
+                table: ctx.table.pairs(),
+            };
+            // SAFETY: the machine has the features (checked above).
+            while l0 < b.len && unsafe { batch::fetch8(&x, l0, b) } {
+                l0 += 8;
+            }
+            l0 = l0.min(b.len);
+        }
+        for l in l0..b.len {
             let (i, j) = (b.i[l] as usize, b.j[l] as usize);
             let (dv, wi, wj) = (ctx.vel[i] - ctx.vel[j], ctx.omega[i], ctx.omega[j]);
             for a in 0..3 {

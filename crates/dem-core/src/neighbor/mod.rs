@@ -25,6 +25,9 @@ pub struct NeighborList {
     pub start: Vec<u32>,
     /// Partner j of each entry (j > i).
     pub nbr: Vec<u32>,
+    /// Particle i of each entry (the row `start` puts it in), for passes that walk the entries
+    /// without walking the rows.
+    pub owner: Vec<u32>,
     /// Entries in which particle j is the partner: `rev_entry[rev_start[j]..rev_start[j + 1]]`.
     pub rev_start: Vec<u32>,
     /// Entry indices, grouped by partner, in increasing order.
@@ -143,6 +146,7 @@ impl NeighborList {
         }
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
+        self.owner = owner_index(&start);
         (self.cross_start, self.cross_entry) = cross_index(&start, &self.rev_start, &self.rev_entry);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
@@ -194,6 +198,7 @@ impl NeighborList {
         self.start = rows(&mut pairs.iter().map(|p| p.0));
         self.nbr = pairs.iter().map(|p| p.1).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
+        self.owner = owner_index(&self.start);
         (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.rev_start, &self.rev_entry);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
@@ -263,6 +268,15 @@ fn cross_index(start: &[u32], rev_start: &[u32], rev_entry: &[u32]) -> (Vec<u32>
         cross_start.push(cross_entry.len() as u32);
     }
     (cross_start, cross_entry)
+}
+
+/// The particle i of each entry of a list with rows `start`.
+fn owner_index(start: &[u32]) -> Vec<u32> {
+    let mut owner = Vec::with_capacity(start.last().map_or(0, |&m| m as usize));
+    for (i, w) in start.windows(2).enumerate() {
+        owner.extend(std::iter::repeat_n(i as u32, (w[1] - w[0]) as usize));
+    }
+    owner
 }
 
 /// The entries in which each particle is the partner j, grouped by j in increasing order.
