@@ -739,32 +739,36 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .team
             .map(tasks, |(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
                 let c0 = ci * FINISH_TASK;
+                let wall_base = nl.wall_start[c0] as usize;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
                 for a in 0..xs.len() {
                     let i = c0 + a;
                     let m = c.mass[i];
                     let mut fi = c.gravity * m;
                     let mut ti = V3::zeros();
-                    let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                    let base = nl.wall_start[c0] as usize;
-                    let (wall_dt, impacts) = match c.sub {
-                        Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
-                        _ => (c.dt, true),
-                    };
-                    for g in nl.wall_start[i] as usize..nl.wall_start[i + 1] as usize {
-                        let (w, slot) = (nl.wall_ids[g] as usize, g - base);
-                        match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
-                            Some((o, _)) => {
-                                fi += o.f;
-                                ti += o.tp;
-                                wt[slot] = true;
+                    // wall contacts (most particles have no candidate wall)
+                    let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
+                    if g0 < g1 {
+                        let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
+                        let (wall_dt, impacts) = match c.sub {
+                            Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
+                            _ => (c.dt, true),
+                        };
+                        for g in g0..g1 {
+                            let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
+                            match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
+                                Some((o, _)) => {
+                                    fi += o.f;
+                                    ti += o.tp;
+                                    wt[slot] = true;
+                                }
+                                None if wt[slot] => {
+                                    // the contact ended: forget its history
+                                    wh[slot] = Default::default();
+                                    wt[slot] = false;
+                                }
+                                None => {}
                             }
-                            None if wt[slot] => {
-                                // the contact ended: forget its history
-                                wh[slot] = Default::default();
-                                wt[slot] = false;
-                            }
-                            None => {}
                         }
                     }
                     // pairs with partners in earlier blocks, in entry order
