@@ -228,6 +228,7 @@ impl PairTable {
     }
 
     /// The particle pairs' table as [`PairTable::get`] reads it: entry `a * n + b`, and n.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     pub(crate) fn pairs(&self) -> (&[PairParams], usize) {
         (&self.params, self.n)
     }

@@ -19,6 +19,7 @@
 //! kept lanes' other inputs ([`fetch8`]); both compute exactly what the entry-by-entry code
 //! does. On the settle scene's dense segment this made the pair pass 13-18% faster.
 
+#[cfg(target_arch = "x86_64")]
 use crate::material::PairParams;
 use crate::state::V3;
 
@@ -154,6 +155,7 @@ fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, co
 }
 
 /// True if [`gather8`] runs on this machine (AVX-512 F and VL), checked once.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(super) fn vector_gather() -> bool {
     static G: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *G.get_or_init(|| {
@@ -214,6 +216,7 @@ pub(super) unsafe fn gather8(pos: &[V3], radius: &[f64], nbr: &[u32; 8], owner: 
 }
 
 /// What [`fetch8`] reads: the particles' arrays and the pair table.
+#[cfg(target_arch = "x86_64")]
 pub(super) struct Inputs<'a> {
     /// Dashpot velocities and angular velocities.
     pub vel: &'a [V3],
