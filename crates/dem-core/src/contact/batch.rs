@@ -172,7 +172,8 @@ pub(super) fn vector_gather() -> bool {
 /// scalar gather's reach test for each (d = x_i - x_j, its square as `norm_squared` sums it,
 /// r_i + r_j + `vdt`), and the entries within reach appended, in entry order, as lanes (`kk`
 /// from `kk0`, i, j, d, r^2). `nbr` and `owner` hold the eight entries' j and i. Returns false,
-/// appending nothing, if an index lies outside `pos`; needs room for eight more lanes.
+/// appending nothing, if an index lies outside `pos` (or `pos` holds more than 2^31 / 3
+/// particles); needs room for eight more lanes.
 ///
 /// # Safety
 /// The machine has AVX-512 F and VL ([`vector_gather`]).
@@ -181,7 +182,10 @@ pub(super) fn vector_gather() -> bool {
 pub(super) unsafe fn gather8(pos: &[V3], radius: &[f64], nbr: &[u32; 8], owner: &[u32; 8], kk0: u32, vdt: f64, b: &mut Batch) -> bool {
     use std::arch::x86_64::*;
     let n = pos.len().min(radius.len());
-    assert!(b.len + 8 <= LANES && n <= (i32::MAX / 3) as usize);
+    assert!(b.len + 8 <= LANES);
+    if n > (i32::MAX / 3) as usize {
+        return false; // three times an index would not fit the gathers' 32-bit offsets
+    }
     // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
     // `radius` (every index is checked below n) and the batch (eight lanes of room, asserted).
     unsafe {
@@ -230,8 +234,9 @@ pub(super) struct Inputs<'a> {
 }
 
 /// The rest of the inputs of lanes `l..l + 8` (those below `b.len`), as the scalar fetch in the
-/// flush takes them: v_i - v_j, w_i, w_j, radii, masses and the pair's parameters. Returns false,
-/// filling nothing, if an index lies outside its array.
+/// flush takes them: v_i - v_j, w_i, w_j, radii, masses and the pair's parameters. Returns false
+/// if an index lies outside its array or the arrays are too long for 32-bit offsets (the scalar
+/// fetch then fills these lanes).
 ///
 /// # Safety
 /// The machine has AVX-512 F and VL ([`vector_gather`]).
@@ -243,7 +248,10 @@ pub(super) unsafe fn fetch8(x: &Inputs, l: usize, b: &mut Batch) -> bool {
     let n = x.vel.len().min(x.omega.len()).min(x.radius.len()).min(x.mass.len()).min(x.material.len());
     let (params, nm) = x.table;
     const STRIDE: usize = size_of::<PairParams>() / 8;
-    assert!(l + 8 <= LANES && n <= (i32::MAX / 3) as usize && params.len() <= i32::MAX as usize / STRIDE);
+    assert!(l + 8 <= LANES);
+    if n > (i32::MAX / 3) as usize || params.len() > i32::MAX as usize / STRIDE {
+        return false; // the offsets would not fit the gathers' 32-bit indices
+    }
     let live = if b.len >= l + 8 { 0xff } else { ((1u32 << (b.len - l)) - 1) as u8 };
     // SAFETY (every block below): loads and stores stay within the batch's lanes l..l + 8 and
     // within the arrays (every index of a live lane is checked below its array's length; the
