@@ -917,8 +917,7 @@ impl Simulation {
                 out.push((e, k, nl.nbr[e] as usize));
             }
             for &e in &nl.rev_entry[nl.rev_start[k] as usize..nl.rev_start[k + 1] as usize] {
-                let e = e as usize;
-                let owner = nl.start.partition_point(|&s| s as usize <= e) - 1;
+                let (e, owner) = (e as usize, nl.owner[e as usize] as usize);
                 if !skip(owner) {
                     out.push((e, owner, k));
                 }
