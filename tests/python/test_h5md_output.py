@@ -126,6 +126,8 @@ def test_killed_run_keeps_flushed_frames(tmp_path):
         t = f["particles/all/position/time"][:]
         v = f["particles/all/position/value"]
         assert len(t) >= 3, f"only {len(t)} frames survived"
-        assert v.shape[0] == len(t)
+        # a frame counts once its step and time are written, which the writer does after its
+        # values: a kill between the two leaves one row of values more than of times, never less
+        assert len(t) <= v.shape[0] <= len(t) + 1, f"{v.shape[0]} rows of positions for {len(t)} times"
         assert np.all(np.diff(t) > 0)
-        assert np.all(np.isfinite(v[:]))
+        assert np.all(np.isfinite(v[: len(t)]))

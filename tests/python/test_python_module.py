@@ -262,6 +262,25 @@ def test_write_and_load_round_trip(tmp_path):
     assert "[[material]]" in t.scene
 
 
+def test_load_leaves_out_a_frame_killed_before_its_steps(tmp_path):
+    import h5py
+
+    sim = dem.Simulation.from_toml(_good(tmp_path))
+    path = tmp_path / "frames.h5"
+    sim.write(path)
+    sim.step(30)
+    sim.write(path)
+    sim.close()
+    # what a kill between a frame's values and its step entries leaves: one more row of values
+    with h5py.File(path, "r+") as f:
+        v = f["particles/all/position/value"]
+        v.resize(v.shape[0] + 1, axis=0)
+    t = dem.load(path)
+    assert len(t) == 2 and t.positions.shape[0] == 2 and t.velocities.shape[0] == 2
+    assert all(len(o) == 2 for o in t.observables.values())
+    np.testing.assert_array_equal(t.positions[1], sim.positions)
+
+
 def test_ctrl_c_interrupts_run_with_state_intact(tmp_path):
     import _thread
     import signal

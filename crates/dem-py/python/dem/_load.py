@@ -38,22 +38,33 @@ def _open(path):
         return h5py.File(path, "r", locking=False)
 
 
+def _complete_frames(f) -> int:
+    """Frames complete in every time series. The writer stores a frame's values first and its
+    step and time entries after them, so a run killed while writing a frame can leave one more
+    row of values than of steps or times; that row is not a frame and is left out."""
+    groups = [f["particles/all"][name] for name in ("position", "velocity", "angular_velocity", "removed")]
+    groups += list(f["observables"].values())
+    return min(min(len(g["step"]), len(g["time"]), g["value"].shape[0]) for g in groups)
+
+
 def load(path) -> Trajectory:
-    """Reads every frame of an H5MD file written by this engine (also while it is being written)."""
+    """Reads every complete frame of an H5MD file written by this engine (also while it is being
+    written, or after the run writing it was killed)."""
     with _open(path) as f:
         p = f["particles/all"]
-        obs = {name: g["value"][:] for name, g in f["observables"].items()}
+        k = _complete_frames(f)
+        obs = {name: g["value"][:k] for name, g in f["observables"].items()}
         params = f["parameters"].attrs
         scene = params.get("scene", "")
         if isinstance(scene, bytes):
             scene = scene.decode()
         return Trajectory(
-            time=p["position/time"][:],
-            step=p["position/step"][:],
-            positions=p["position/value"][:],
-            velocities=p["velocity/value"][:],
-            angular_velocities=p["angular_velocity/value"][:],
-            removed=p["removed/value"][:].astype(bool),
+            time=p["position/time"][:k],
+            step=p["position/step"][:k],
+            positions=p["position/value"][:k],
+            velocities=p["velocity/value"][:k],
+            angular_velocities=p["angular_velocity/value"][:k],
+            removed=p["removed/value"][:k].astype(bool),
             radii=p["radius"][:],
             masses=p["mass"][:],
             ids=p["id"][:],
