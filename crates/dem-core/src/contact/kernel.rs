@@ -735,6 +735,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let h = 0.5 * c.dt;
+        #[cfg(target_arch = "x86_64")]
+        let vector_kick = crate::integrate::ss::have_kick8() && c.frozen.is_none() && !c.domain.any_periodic();
         let (bad, v2, d2) = c
             .team
             .map(tasks, |(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
@@ -788,17 +790,53 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     }
                     fs[a] = fi;
                     ts[a] = ti;
-                    if c.mode == Finish::None || c.frozen.is_some_and(|f| f[i]) {
+                }
+                if c.mode == Finish::None {
+                    return (bad, v2, d2);
+                }
+                // the integrator's work, eight particles at a time in vectors where it can run so
+                // (an open box, none frozen), then the rest one by one; both the same arithmetic
+                let drift = c.mode == Finish::KickDrift;
+                let mut a0 = 0;
+                #[cfg(target_arch = "x86_64")]
+                if vector_kick {
+                    while a0 + 8 <= xs.len() {
+                        // SAFETY: AVX-512 F was detected (`vector_kick`); kick8 checks the lengths
+                        unsafe {
+                            let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
+                            if drift {
+                                crate::integrate::ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict);
+                            } else {
+                                crate::integrate::ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict);
+                            }
+                        }
+                        for a in a0..a0 + 8 {
+                            let i = c0 + a;
+                            if drift {
+                                v2 = v2.max(vps[a].norm_squared());
+                                d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
+                            }
+                            if !(vs[a].sum() + ws[a].sum() + xs[a].sum()).is_finite() && bad == usize::MAX {
+                                bad = i;
+                            }
+                        }
+                        a0 += 8;
+                    }
+                }
+                for a in a0..xs.len() {
+                    let i = c0 + a;
+                    let (fi, ti) = (fs[a], ts[a]);
+                    if c.frozen.is_some_and(|f| f[i]) {
                         continue;
                     }
                     // closing half kick of this step, on copies held in registers (a reload of
                     // a position just stored a component at a time stalls the store buffer)
                     let (mut x, mut v, mut w) = (xs[a], vs[a], ws[a]);
-                    let dv = fi * (h / m);
+                    let dv = fi * (h / c.mass[i]);
                     let dw = ti * (h / c.inertia[i]);
                     v += dv;
                     w += dw;
-                    if c.mode == Finish::KickDrift {
+                    if drift {
                         // opening half kick and drift of the next step (the same function as the
                         // separate pass, so results do not depend on the fusion)
                         let (mut vp, mut wp) = (vps[a], wps[a]);
