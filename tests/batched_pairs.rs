@@ -2,7 +2,7 @@
 //! twisting resistance) gives bit-for-bit the scalar pass's results: every position, velocity and spin,
 //! after thousands of steps of collisions, lasting contacts and Coulomb overflows, for each
 //! overflow rule, with and without friction and rolling resistance, in a periodic box, with two
-//! materials of different laws, and with particles removed between neighbour builds. One
+//! materials of different laws and with one, and with particles removed between neighbour builds. One
 //! differing bit anywhere fails the test.
 
 use dem_suite::{bits, sim};
@@ -142,4 +142,20 @@ fn removals_between_list_builds_agree_bit_for_bit() {
     println!("{left} of 1400 particles left");
     assert!(left < 1400, "the destroying floor must remove grains");
     assert!(c > 300, "the streams must collide");
+}
+
+/// The streams with material "a" alone (the pair table holds one entry, which the vector fetch
+/// broadcasts instead of gathering).
+fn one_material(text: &str) -> String {
+    let start = text.find("[[material]]\nname = \"b\"").expect("material b");
+    let end = start + text[start..].find("[[particles]]").expect("particles after material b");
+    let text = format!("{}{}", &text[..start], &text[end..]);
+    assert_eq!(text.matches("[[material]]").count(), 1);
+    text.replace("material = \"b\"", "material = \"a\"")
+}
+
+#[test]
+fn one_material_agrees_bit_for_bit() {
+    let c = agree(&one_material(&streams("", "friction = 0.5\nrolling-friction = 0.05", "", BOX)), 15000);
+    assert!(c > 300, "the streams must collide and pile up");
 }

@@ -277,6 +277,16 @@ pub(super) unsafe fn fetch8(x: &Inputs, l: usize, b: &mut Batch) -> bool {
         _mm512_storeu_pd(b.rj.as_mut_ptr().add(l), g(vj, r));
         _mm512_storeu_pd(b.mi.as_mut_ptr().add(l), g(vi, m));
         _mm512_storeu_pd(b.mj.as_mut_ptr().add(l), g(vj, m));
+        if let [one] = params {
+            // one material: every lane has the same parameters (no gathers)
+            _mm512_storeu_pd(b.k_n.as_mut_ptr().add(l), _mm512_set1_pd(one.k_n));
+            _mm512_storeu_pd(b.k_t.as_mut_ptr().add(l), _mm512_set1_pd(one.k_t));
+            _mm512_storeu_pd(b.damp.as_mut_ptr().add(l), _mm512_set1_pd(one.damp_n));
+            _mm512_storeu_pd(b.ct.as_mut_ptr().add(l), _mm512_set1_pd(one.ct_frac));
+            _mm512_storeu_pd(b.mu_s.as_mut_ptr().add(l), _mm512_set1_pd(one.mu_s));
+            _mm512_storeu_pd(b.mu_r.as_mut_ptr().add(l), _mm512_set1_pd(one.mu_r));
+            return true;
+        }
         let mat = x.material.as_ptr() as *const i32;
         let zi = _mm256_setzero_si256();
         let (ma, mb) = (_mm256_mmask_i32gather_epi32::<4>(zi, live, vi, mat), _mm256_mmask_i32gather_epi32::<4>(zi, live, vj, mat));
