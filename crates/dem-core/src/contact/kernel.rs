@@ -797,6 +797,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 // the integrator's work, eight particles at a time in vectors where it can run so
                 // (an open box, none frozen), then the rest one by one; both the same arithmetic
                 let drift = c.mode == Finish::KickDrift;
+                #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
                 let mut a0 = 0;
                 #[cfg(target_arch = "x86_64")]
                 if vector_kick {
