@@ -586,6 +586,23 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 }
 
+/// What the particle pass notes of particle `i` after its kick (state `x, v, w`, dashpot velocity
+/// `vp`): after a drift, the largest squared dashpot speed and squared displacement from the last
+/// build (`x_ref`; infinite without one); and the first particle whose state is not finite.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn note_kicked(i: usize, drift: bool, (x, v, w, vp): (&V3, &V3, &V3, &V3), x_ref: Option<&V3>, domain: &Domain, bad: &mut usize, v2: &mut f64, d2: &mut f64) {
+    if drift {
+        *v2 = v2.max(vp.norm_squared());
+        *d2 = d2.max(x_ref.map_or(f64::INFINITY, |r| domain.delta(x, r).norm_squared()));
+    }
+    // one test for NaN and infinity in all nine numbers: their sum is finite only if each is
+    // (short of overflow near 1e308, itself a blown-up state)
+    if !(v.sum() + w.sum() + x.sum()).is_finite() && *bad == usize::MAX {
+        *bad = i;
+    }
+}
+
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
@@ -812,14 +829,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             }
                         }
                         for a in a0..a0 + 8 {
-                            let i = c0 + a;
-                            if drift {
-                                v2 = v2.max(vps[a].norm_squared());
-                                d2 = d2.max(if have_ref { c.domain.delta(&xs[a], &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
-                            }
-                            if !(vs[a].sum() + ws[a].sum() + xs[a].sum()).is_finite() && bad == usize::MAX {
-                                bad = i;
-                            }
+                            let x_ref = if have_ref { Some(&st.x_ref[c0 + a]) } else { None };
+                            note_kicked(c0 + a, drift, (&xs[a], &vs[a], &ws[a], &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
                         }
                         a0 += 8;
                     }
@@ -842,19 +853,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         // separate pass, so results do not depend on the fusion)
                         let (mut vp, mut wp) = (vps[a], wps[a]);
                         crate::integrate::ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
-                        v2 = v2.max(vp.norm_squared());
-                        d2 = d2.max(if have_ref { c.domain.delta(&x, &st.x_ref[i]).norm_squared() } else { f64::INFINITY });
                         vps[a] = vp;
                         wps[a] = wp;
                         xs[a] = x;
                     }
                     vs[a] = v;
                     ws[a] = w;
-                    // one test for NaN and infinity in all nine numbers: their sum is finite
-                    // only if each is (short of overflow near 1e308, itself a blown-up state)
-                    if !(v.sum() + w.sum() + x.sum()).is_finite() && bad == usize::MAX {
-                        bad = i;
-                    }
+                    let x_ref = if have_ref { Some(&st.x_ref[i]) } else { None };
+                    note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
                 }
                 (bad, v2, d2)
             })
