@@ -247,12 +247,18 @@ def test_restitution_sweep_from_python():
         assert abs(achieved / e - 1) < 0.005, f"e = {e}: achieved {achieved}"
 
 
-def test_write_and_load_round_trip(tmp_path):
+def _two_frames(tmp_path):
+    """A simulation that wrote frames at steps 0 and 30 to tmp_path/frames.h5 (file still open)."""
     sim = dem.Simulation.from_toml(_good(tmp_path))
     path = tmp_path / "frames.h5"
     sim.write(path)
     sim.step(30)
     sim.write(path)
+    return sim, path
+
+
+def test_write_and_load_round_trip(tmp_path):
+    sim, path = _two_frames(tmp_path)
     t = dem.load(path)  # while the writer still holds the file
     sim.close()
     assert len(t) == 2 and t.positions.shape == (2, len(sim), 3)
@@ -265,11 +271,7 @@ def test_write_and_load_round_trip(tmp_path):
 def test_load_leaves_out_a_frame_killed_before_its_steps(tmp_path):
     import h5py
 
-    sim = dem.Simulation.from_toml(_good(tmp_path))
-    path = tmp_path / "frames.h5"
-    sim.write(path)
-    sim.step(30)
-    sim.write(path)
+    sim, path = _two_frames(tmp_path)
     sim.close()
     # what a kill between a frame's values and its step entries leaves: one more row of values
     with h5py.File(path, "r+") as f:
