@@ -5,6 +5,7 @@ use super::laws::*;
 use crate::diag::StageTimes;
 use crate::domain::Domain;
 use crate::hard::hybrid::Hybrid;
+use crate::integrate::ss;
 use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList, Renumbering};
 use crate::state::V3;
@@ -586,23 +587,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     }
 }
 
-/// What the particle pass notes of particle `i` after its kick (state `x, v, w`, dashpot velocity
-/// `vp`): after a drift, the largest squared dashpot speed and squared displacement from the last
-/// build (`x_ref`; infinite without one); and the first particle whose state is not finite.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn note_kicked(i: usize, drift: bool, (x, v, w, vp): (&V3, &V3, &V3, &V3), x_ref: Option<&V3>, domain: &Domain, bad: &mut usize, v2: &mut f64, d2: &mut f64) {
-    if drift {
-        *v2 = v2.max(vp.norm_squared());
-        *d2 = d2.max(x_ref.map_or(f64::INFINITY, |r| domain.delta(x, r).norm_squared()));
-    }
-    // one test for NaN and infinity in all nine numbers: their sum is finite only if each is
-    // (short of overflow near 1e308, itself a blown-up state)
-    if !(v.sum() + w.sum() + x.sum()).is_finite() && *bad == usize::MAX {
-        *bad = i;
-    }
-}
-
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
@@ -818,22 +802,29 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let mut a0 = 0;
                 #[cfg(target_arch = "x86_64")]
                 if vector_kick {
+                    let mut max = ss::Maxima8::default();
+                    let x_ref = have_ref.then(|| &st.x_ref[c0..]);
                     while a0 + 8 <= xs.len() {
                         // SAFETY: AVX-512 F was detected (`vector_kick`); kick8 checks the lengths
-                        unsafe {
+                        let small = unsafe {
                             let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
                             if drift {
-                                crate::integrate::ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict);
+                                ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
                             } else {
-                                crate::integrate::ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict);
+                                ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
                             }
-                        }
-                        for a in a0..a0 + 8 {
-                            let x_ref = if have_ref { Some(&st.x_ref[c0 + a]) } else { None };
-                            note_kicked(c0 + a, drift, (&xs[a], &vs[a], &ws[a], &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
+                        };
+                        if !small {
+                            // a number not finite or near overflow: the scalar notes find which
+                            for a in a0..a0 + 8 {
+                                let x_ref = x_ref.map(|r| &r[a]);
+                                ss::note_kicked(c0 + a, drift, (&xs[a], &vs[a], &ws[a], &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
+                            }
                         }
                         a0 += 8;
                     }
+                    let (mv, md) = max.max();
+                    (v2, d2) = (v2.max(mv), d2.max(md));
                 }
                 for a in a0..xs.len() {
                     let i = c0 + a;
@@ -852,7 +843,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         // opening half kick and drift of the next step (the same function as the
                         // separate pass, so results do not depend on the fusion)
                         let (mut vp, mut wp) = (vps[a], wps[a]);
-                        crate::integrate::ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
+                        ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
                         vps[a] = vp;
                         wps[a] = wp;
                         xs[a] = x;
@@ -860,7 +851,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     vs[a] = v;
                     ws[a] = w;
                     let x_ref = if have_ref { Some(&st.x_ref[i]) } else { None };
-                    note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
+                    ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
                 }
                 (bad, v2, d2)
             })

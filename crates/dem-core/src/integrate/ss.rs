@@ -132,6 +132,51 @@ pub fn have_kick8() -> bool {
     }
 }
 
+/// What the particle pass notes of particle `i` after its kick (state `x, v, w`, dashpot velocity
+/// `vp`): after a drift, the largest squared dashpot speed and squared displacement from the last
+/// build (`x_ref`; infinite without one); and the first particle whose state is not finite.
+/// [`kick8`] notes the same of its eight particles in vectors.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn note_kicked(
+    i: usize,
+    drift: bool,
+    (x, v, w, vp): (&V3, &V3, &V3, &V3),
+    x_ref: Option<&V3>,
+    domain: &Domain,
+    bad: &mut usize,
+    v2: &mut f64,
+    d2: &mut f64,
+) {
+    if drift {
+        *v2 = v2.max(vp.norm_squared());
+        *d2 = d2.max(x_ref.map_or(f64::INFINITY, |r| domain.delta(x, r).norm_squared()));
+    }
+    // one test for NaN and infinity in all nine numbers: their sum is finite only if each is
+    // (short of overflow near 1e308, itself a blown-up state)
+    if !(v.sum() + w.sum() + x.sum()).is_finite() && *bad == usize::MAX {
+        *bad = i;
+    }
+}
+
+/// [`kick8`]'s running maxima of the squared dashpot speeds and displacements, a lane each
+/// (their largest is [`note_kicked`]'s `v2` and `d2` over the same particles).
+#[derive(Clone, Copy, Default)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+pub struct Maxima8 {
+    /// Squared dashpot speeds, m^2/s^2.
+    pub v2: [f64; 8],
+    /// Squared displacements since the last neighbour build, m^2.
+    pub d2: [f64; 8],
+}
+
+impl Maxima8 {
+    /// The largest of the lanes, (v2, d2).
+    pub fn max(&self) -> (f64, f64) {
+        (self.v2.iter().fold(0.0f64, |a, &b| a.max(b)), self.d2.iter().fold(0.0f64, |a, &b| a.max(b)))
+    }
+}
+
 /// The particle pass's integrator work for the eight particles `a..a + 8` of its slices, in
 /// vectors: the closing half kick v += F (h/m), w += T (h/I) (h = dt/2) and, with `DRIFT`, the
 /// next step's opening half kick, drift and dashpot velocities as in [`open_step`]. Eight
@@ -139,6 +184,12 @@ pub fn have_kick8() -> bool {
 /// spread over its three lanes by a permutation. Every operation is the scalar code's, in its
 /// order, so the results are bit-identical to it. For an open box only ([`Domain::wrap`] is not
 /// applied), and for particles the integrator moves (none frozen).
+///
+/// Then what [`note_kicked`] notes: with `DRIFT`, the squared dashpot speeds and displacements
+/// from `x_ref` (infinite without it) into `max`, by the same sums once the components are
+/// sorted into registers of x, y and z. Returns false if, for some component, |v| + |w| + |x|
+/// is 3e307 or more or not finite: the caller then calls [`note_kicked`] for the eight (below
+/// that bound no sum of the nine numbers can overflow, so each particle's is finite).
 ///
 /// # Safety
 /// The machine must have AVX-512 F ([`have_kick8`]). Every slice must hold at least `a + 8`
@@ -160,11 +211,14 @@ pub unsafe fn kick8<const DRIFT: bool>(
     h: f64,
     dt: f64,
     predict: bool,
-) {
+    x_ref: Option<&[V3]>,
+    max: &mut Maxima8,
+) -> bool {
     use std::arch::x86_64::*;
     let n = a + 8;
     assert!(x.len() >= n && v.len() >= n && w.len() >= n && vp.len() >= n && wp.len() >= n);
     assert!(f.len() >= n && t.len() >= n && mass.len() >= n && inertia.len() >= n);
+    assert!(x_ref.is_none_or(|r| r.len() >= n));
     // lane k of register r holds component (8 r + k) mod 3 of particle (8 r + k) / 3
     static SPREAD: [[i64; 8]; 3] = [[0, 0, 0, 1, 1, 1, 2, 2], [2, 3, 3, 3, 4, 4, 4, 5], [5, 5, 6, 6, 6, 7, 7, 7]];
     let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
@@ -175,6 +229,10 @@ pub unsafe fn kick8<const DRIFT: bool>(
     let dtv = _mm512_set1_pd(dt);
     let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
     let (pf, pt) = (ptr(f), ptr(t));
+    // whether every lane's |v| + |w| + |x| is below 3e307, and each register's squared dashpot
+    // velocity and displacement components
+    let mut small: __mmask8 = 0xff;
+    let (mut sv, mut sd) = ([_mm512_setzero_pd(); 3], [_mm512_setzero_pd(); 3]);
     for (r, spread) in SPREAD.iter().enumerate() {
         let o = 8 * r;
         let idx = _mm512_loadu_si512(spread.as_ptr() as *const _);
@@ -182,18 +240,49 @@ pub unsafe fn kick8<const DRIFT: bool>(
         let dw = _mm512_mul_pd(_mm512_loadu_pd(pt.add(o)), _mm512_permutexvar_pd(idx, hi));
         let mut vv = _mm512_add_pd(_mm512_loadu_pd(pv.add(o)), dv);
         let mut ww = _mm512_add_pd(_mm512_loadu_pd(pw.add(o)), dw);
+        let xx;
         if DRIFT {
             vv = _mm512_add_pd(vv, dv);
             ww = _mm512_add_pd(ww, dw);
-            let xx = _mm512_add_pd(_mm512_loadu_pd(px.add(o)), _mm512_mul_pd(vv, dtv));
+            xx = _mm512_add_pd(_mm512_loadu_pd(px.add(o)), _mm512_mul_pd(vv, dtv));
             _mm512_storeu_pd(px.add(o), xx);
             let (vpp, wpp) = if predict { (_mm512_add_pd(vv, dv), _mm512_add_pd(ww, dw)) } else { (vv, ww) };
             _mm512_storeu_pd(pvp.add(o), vpp);
             _mm512_storeu_pd(pwp.add(o), wpp);
+            sv[r] = _mm512_mul_pd(vpp, vpp);
+            if let Some(xr) = x_ref {
+                let d = _mm512_sub_pd(xx, _mm512_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
+                sd[r] = _mm512_mul_pd(d, d);
+            }
+        } else {
+            xx = _mm512_loadu_pd(px.add(o));
         }
         _mm512_storeu_pd(pv.add(o), vv);
         _mm512_storeu_pd(pw.add(o), ww);
+        // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
+        let size = _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(vv), _mm512_abs_pd(ww)), _mm512_abs_pd(xx));
+        small &= _mm512_cmp_pd_mask::<_CMP_LT_OQ>(size, _mm512_set1_pd(3e307));
     }
+    if small != 0xff {
+        return false;
+    }
+    if DRIFT {
+        // component c of particle p is number 3 p + c of the 24: from registers 0 and 1 by one
+        // permutation, then with register 2 by another
+        static FIRST: [[i64; 8]; 3] = [[0, 3, 6, 9, 12, 15, 0, 0], [1, 4, 7, 10, 13, 0, 0, 0], [2, 5, 8, 11, 14, 0, 0, 0]];
+        static THEN: [[i64; 8]; 3] = [[0, 1, 2, 3, 4, 5, 10, 13], [0, 1, 2, 3, 4, 8, 11, 14], [0, 1, 2, 3, 4, 9, 12, 15]];
+        let sort = |s: &[__m512d; 3], c: usize| {
+            let first = _mm512_permutex2var_pd(s[0], _mm512_loadu_si512(FIRST[c].as_ptr() as *const _), s[1]);
+            _mm512_permutex2var_pd(first, _mm512_loadu_si512(THEN[c].as_ptr() as *const _), s[2])
+        };
+        // norm_squared's sums: (x^2 + y^2) + z^2
+        let norm2 = |s: &[__m512d; 3]| _mm512_add_pd(_mm512_add_pd(sort(s, 0), sort(s, 1)), sort(s, 2));
+        let v2 = _mm512_max_pd(norm2(&sv), _mm512_loadu_pd(max.v2.as_ptr()));
+        _mm512_storeu_pd(max.v2.as_mut_ptr(), v2);
+        let d2 = if x_ref.is_some() { _mm512_max_pd(norm2(&sd), _mm512_loadu_pd(max.d2.as_ptr())) } else { _mm512_set1_pd(f64::INFINITY) };
+        _mm512_storeu_pd(max.d2.as_mut_ptr(), d2);
+    }
+    true
 }
 
 #[cfg(test)]
@@ -220,16 +309,34 @@ mod tests {
             let (f, t) = (vecs(&mut num, 1e-5), vecs(&mut num, 1e-9));
             let mass: Vec<f64> = (0..n).map(|_| 1e-6 * (1.0 + num(1.0).abs())).collect();
             let inertia: Vec<f64> = (0..n).map(|_| 1e-13 * (1.0 + num(1.0).abs())).collect();
+            let x_ref: Vec<V3> = x0.iter().map(|x| x + V3::new(num(1e-3), num(1e-3), num(1e-3))).collect();
             let (h, dt) = (0.5e-6, 1e-6);
             let (mut x, mut v, mut w, mut vp, mut wp) = (x0.clone(), v0.clone(), w0.clone(), vp0.clone(), wp0.clone());
-            unsafe {
+            let mut max = Maxima8::default();
+            let small = unsafe {
                 if drift {
-                    kick8::<true>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict);
+                    kick8::<true>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict, Some(&x_ref), &mut max)
                 } else {
-                    kick8::<false>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict);
+                    kick8::<false>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict, Some(&x_ref), &mut max)
                 }
-            }
+            };
             let open = Domain::open();
+            // the notes: the scalar code's maxima over the eight, bit for bit
+            let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0, 0.0);
+            for i in 3..11 {
+                note_kicked(i, drift, (&x[i], &v[i], &w[i], &vp[i]), Some(&x_ref[i]), &open, &mut bad, &mut v2, &mut d2);
+            }
+            assert!(small && bad == usize::MAX);
+            assert_eq!((max.max().0.to_bits(), max.max().1.to_bits()), (v2.to_bits(), d2.to_bits()), "drift {drift}, predict {predict}");
+            // and lane by lane (one call: each lane holds its own particle's)
+            for (k, i) in (3..11).enumerate() {
+                let (v2, d2) = if drift { (vp[i].norm_squared(), open.delta(&x[i], &x_ref[i]).norm_squared()) } else { (0.0, 0.0) };
+                assert_eq!(
+                    (max.v2[k].to_bits(), max.d2[k].to_bits()),
+                    (v2.to_bits(), d2.to_bits()),
+                    "particle {i}, drift {drift}, predict {predict}"
+                );
+            }
             for i in 0..n {
                 let (mut xs, mut vs, mut ws, mut vps, mut wps) = (x0[i], v0[i], w0[i], vp0[i], wp0[i]);
                 if (3..11).contains(&i) {
@@ -247,5 +354,42 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// kick8's notes hand a state that is not finite, or near overflow, to the scalar notes; and
+    /// without positions of the last build the displacement is infinite, as in `note_kicked`.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn kick8_hands_blown_up_states_to_the_scalar_notes() {
+        if !have_kick8() {
+            eprintln!("no AVX-512 F here: kick8 is not used, nothing to check");
+            return;
+        }
+        let n = 8;
+        let one = |c: f64| vec![V3::new(c, -c, 0.5 * c); n];
+        let (f, t, mass, inertia) = (one(1e-6), one(1e-9), vec![1e-6; n], vec![1e-13; n]);
+        let run = |v0: Vec<V3>, x_ref: Option<&[V3]>| {
+            let (mut x, mut v, mut w, mut vp, mut wp) = (one(1e-3), v0, one(1.0), one(0.0), one(0.0));
+            let mut max = Maxima8::default();
+            let small =
+                unsafe { kick8::<true>(0, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, 0.5e-6, 1e-6, true, x_ref, &mut max) };
+            (small, max.max())
+        };
+        let fine = one(0.1);
+        let (small, (v2, d2)) = run(fine.clone(), None);
+        assert!(small && v2 > 0.0 && d2 == f64::INFINITY);
+        let (small, (_, d2)) = run(fine.clone(), Some(&one(1e-3)));
+        assert!(small && d2 > 0.0 && d2.is_finite());
+        for blown in [f64::NAN, f64::INFINITY, -f64::INFINITY, 4e307, -1e308] {
+            let mut v0 = fine.clone();
+            v0[5].y = blown;
+            let (small, (v2, d2)) = run(v0, None);
+            assert!(!small, "{blown:e} not handed on");
+            assert_eq!((v2, d2), (0.0, 0.0), "{blown:e}: the maxima were noted although handed on");
+        }
+        // below the bound the nine numbers' sum is finite, and kick8 keeps the notes
+        let mut v0 = fine.clone();
+        v0[5].y = 2e307;
+        assert!(run(v0, None).0);
     }
 }
