@@ -171,7 +171,9 @@ pub(super) fn vector_gather() -> bool {
 /// The gather of eight consecutive entries at once (an open box, no inert particles): the
 /// scalar gather's reach test for each (d = x_i - x_j, its square as `norm_squared` sums it,
 /// r_i + r_j + `vdt`), and the entries within reach appended, in entry order, as lanes (`kk`
-/// from `kk0`, i, j, d, r^2). `nbr` and `owner` hold the eight entries' j and i. Returns false,
+/// from `kk0`, i, j, d, r^2). `nbr` and `owner` hold the eight entries' j and i. With
+/// `springs`, the eight entries' tangential springs (their history, when it is the spring
+/// alone), the kept lanes' are appended to `b.s` likewise and all eight cleared. Returns false,
 /// appending nothing, if an index lies outside `pos` (or `pos` holds more than 2^31 / 3
 /// particles); needs room for eight more lanes.
 ///
@@ -179,7 +181,17 @@ pub(super) fn vector_gather() -> bool {
 /// The machine has AVX-512 F and VL ([`vector_gather`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-pub(super) unsafe fn gather8(pos: &[V3], radius: &[f64], nbr: &[u32; 8], owner: &[u32; 8], kk0: u32, vdt: f64, b: &mut Batch) -> bool {
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn gather8(
+    pos: &[V3],
+    radius: &[f64],
+    nbr: &[u32; 8],
+    owner: &[u32; 8],
+    kk0: u32,
+    vdt: f64,
+    springs: Option<&mut [f64; 24]>,
+    b: &mut Batch,
+) -> bool {
     use std::arch::x86_64::*;
     let n = pos.len().min(radius.len());
     assert!(b.len + 8 <= LANES);
@@ -214,6 +226,17 @@ pub(super) unsafe fn gather8(pos: &[V3], radius: &[f64], nbr: &[u32; 8], owner: 
         _mm512_mask_compressstoreu_pd(b.d[1].as_mut_ptr().add(l) as *mut _, keep, dy);
         _mm512_mask_compressstoreu_pd(b.d[2].as_mut_ptr().add(l) as *mut _, keep, dz);
         _mm512_mask_compressstoreu_pd(b.r2.as_mut_ptr().add(l) as *mut _, keep, r2);
+        if let Some(sp) = springs {
+            let p = sp.as_mut_ptr();
+            if keep != 0 {
+                let r = [_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)), _mm512_loadu_pd(p.add(16))];
+                for (c, s) in b.s.iter_mut().enumerate() {
+                    _mm512_mask_compressstoreu_pd(s.as_mut_ptr().add(l) as *mut _, keep, crate::simd::component(&r, c));
+                }
+            }
+            let z = _mm512_setzero_pd();
+            (_mm512_storeu_pd(p, z), _mm512_storeu_pd(p.add(8), z), _mm512_storeu_pd(p.add(16), z));
+        }
         b.len = l + keep.count_ones() as usize;
     }
     true

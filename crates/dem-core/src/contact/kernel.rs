@@ -469,28 +469,35 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         // particles): the same lanes as the entry-by-entry gather below
         #[cfg(target_arch = "x86_64")]
         if !INERT && !ctx.domain.any_periodic() && batch::vector_gather() {
+            // a history that is the tangential spring alone (three numbers at its start) is read
+            // and cleared by the gather in vectors
+            let spring_alone = FRICTION && !R::SPRING && size_of::<Hist<T, R, W>>() == 24 && std::mem::offset_of!(Hist<T, R, W>, 0) == 0;
             while e + 8 <= e1 {
                 if b.len + 8 > LANES {
                     sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
                 }
-                let l0 = b.len;
+                let (l0, k0) = (b.len, e - base);
                 let (Ok(nbr), Ok(owner)) = (nl.nbr[e..e + 8].try_into(), nl.owner[e..e + 8].try_into()) else { break };
+                let Ok(h8) = <&mut [Hist<T, R, W>; 8]>::try_from(&mut sink.h[k0..k0 + 8]) else { break };
+                // SAFETY: with `spring_alone` the eight histories are 24 numbers, each history's
+                // spring (its three numbers) at its start
+                let springs = spring_alone.then(|| unsafe { &mut *(h8 as *mut [Hist<T, R, W>; 8] as *mut [f64; 24]) });
                 // SAFETY: the machine has the features (checked above).
-                if !unsafe { batch::gather8(ctx.pos, ctx.radius, nbr, owner, (e - base) as u32, vdt, &mut b) } {
+                if !unsafe { batch::gather8(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs, &mut b) } {
                     break; // an index out of range: the gather below reports it
                 }
-                for l in l0..b.len {
-                    let kk = b.kk[l] as usize;
-                    let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
-                    for a in 0..3 {
-                        b.s[a][l] = s[a];
-                        b.th[a][l] = th[a];
+                if !spring_alone {
+                    for l in l0..b.len {
+                        let kk = b.kk[l] as usize;
+                        let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
+                        for a in 0..3 {
+                            b.s[a][l] = s[a];
+                            b.th[a][l] = th[a];
+                        }
                     }
+                    sink.h[k0..k0 + 8].fill(Default::default());
                 }
-                for kk in e - base..e + 8 - base {
-                    sink.h[kk] = Default::default();
-                    sink.t[kk] = false;
-                }
+                sink.t[k0..k0 + 8].fill(false);
                 e += 8;
             }
             if b.len == LANES {

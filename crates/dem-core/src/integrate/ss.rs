@@ -267,16 +267,9 @@ pub unsafe fn kick8<const DRIFT: bool>(
         return false;
     }
     if DRIFT {
-        // component c of particle p is number 3 p + c of the 24: from registers 0 and 1 by one
-        // permutation, then with register 2 by another
-        static FIRST: [[i64; 8]; 3] = [[0, 3, 6, 9, 12, 15, 0, 0], [1, 4, 7, 10, 13, 0, 0, 0], [2, 5, 8, 11, 14, 0, 0, 0]];
-        static THEN: [[i64; 8]; 3] = [[0, 1, 2, 3, 4, 5, 10, 13], [0, 1, 2, 3, 4, 8, 11, 14], [0, 1, 2, 3, 4, 9, 12, 15]];
-        let sort = |s: &[__m512d; 3], c: usize| {
-            let first = _mm512_permutex2var_pd(s[0], _mm512_loadu_si512(FIRST[c].as_ptr() as *const _), s[1]);
-            _mm512_permutex2var_pd(first, _mm512_loadu_si512(THEN[c].as_ptr() as *const _), s[2])
-        };
-        // norm_squared's sums: (x^2 + y^2) + z^2
-        let norm2 = |s: &[__m512d; 3]| _mm512_add_pd(_mm512_add_pd(sort(s, 0), sort(s, 1)), sort(s, 2));
+        // norm_squared's sums, (x^2 + y^2) + z^2, once the components are sorted into registers
+        use crate::simd::component;
+        let norm2 = |s: &[__m512d; 3]| _mm512_add_pd(_mm512_add_pd(component(s, 0), component(s, 1)), component(s, 2));
         let v2 = _mm512_max_pd(norm2(&sv), _mm512_loadu_pd(max.v2.as_ptr()));
         _mm512_storeu_pd(max.v2.as_mut_ptr(), v2);
         let d2 = if x_ref.is_some() { _mm512_max_pd(norm2(&sd), _mm512_loadu_pd(max.d2.as_ptr())) } else { _mm512_set1_pd(f64::INFINITY) };
