@@ -235,7 +235,9 @@ pub(super) unsafe fn gather8(
                 }
             }
             let z = _mm512_setzero_pd();
-            (_mm512_storeu_pd(p, z), _mm512_storeu_pd(p.add(8), z), _mm512_storeu_pd(p.add(16), z));
+            for o in [0, 8, 16] {
+                _mm512_storeu_pd(p.add(o), z);
+            }
         }
         b.len = l + keep.count_ones() as usize;
     }

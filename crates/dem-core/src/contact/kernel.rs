@@ -478,10 +478,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 }
                 let (l0, k0) = (b.len, e - base);
                 let (Ok(nbr), Ok(owner)) = (nl.nbr[e..e + 8].try_into(), nl.owner[e..e + 8].try_into()) else { break };
-                let Ok(h8) = <&mut [Hist<T, R, W>; 8]>::try_from(&mut sink.h[k0..k0 + 8]) else { break };
-                // SAFETY: with `spring_alone` the eight histories are 24 numbers, each history's
-                // spring (its three numbers) at its start
-                let springs = spring_alone.then(|| unsafe { &mut *(h8 as *mut [Hist<T, R, W>; 8] as *mut [f64; 24]) });
+                // SAFETY: with `spring_alone` the eight histories (the slice is checked to hold
+                // them) are 24 numbers, each history's spring (its three numbers) at its start
+                let springs = spring_alone.then(|| unsafe { &mut *(sink.h[k0..k0 + 8].as_mut_ptr() as *mut [f64; 24]) });
                 // SAFETY: the machine has the features (checked above).
                 if !unsafe { batch::gather8(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs, &mut b) } {
                     break; // an index out of range: the gather below reports it
@@ -805,12 +804,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 // the integrator's work, eight particles at a time in vectors where it can run so
                 // (an open box, none frozen), then the rest one by one; both the same arithmetic
                 let drift = c.mode == Finish::KickDrift;
+                // this task's positions at the last build, if they match
+                let x_ref = have_ref.then(|| &st.x_ref[c0..c0 + xs.len()]);
                 #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
                 let mut a0 = 0;
                 #[cfg(target_arch = "x86_64")]
                 if vector_kick {
                     let mut max = ss::Maxima8::default();
-                    let x_ref = have_ref.then(|| &st.x_ref[c0..]);
                     while a0 + 8 <= xs.len() {
                         // SAFETY: AVX-512 F was detected (`vector_kick`); kick8 checks the lengths
                         let small = unsafe {
@@ -824,8 +824,16 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         if !small {
                             // a number not finite or near overflow: the scalar notes find which
                             for a in a0..a0 + 8 {
-                                let x_ref = x_ref.map(|r| &r[a]);
-                                ss::note_kicked(c0 + a, drift, (&xs[a], &vs[a], &ws[a], &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
+                                ss::note_kicked(
+                                    c0 + a,
+                                    drift,
+                                    (&xs[a], &vs[a], &ws[a], &vps[a]),
+                                    x_ref.map(|r| &r[a]),
+                                    c.domain,
+                                    &mut bad,
+                                    &mut v2,
+                                    &mut d2,
+                                );
                             }
                         }
                         a0 += 8;
@@ -857,8 +865,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     }
                     vs[a] = v;
                     ws[a] = w;
-                    let x_ref = if have_ref { Some(&st.x_ref[i]) } else { None };
-                    ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref, c.domain, &mut bad, &mut v2, &mut d2);
+                    ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref.map(|r| &r[a]), c.domain, &mut bad, &mut v2, &mut d2);
                 }
                 (bad, v2, d2)
             })
