@@ -743,7 +743,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .collect();
         let h = 0.5 * c.dt;
         #[cfg(target_arch = "x86_64")]
-        let vector_kick = crate::integrate::ss::have_kick8() && c.frozen.is_none() && !c.domain.any_periodic();
+        let kick_width = match (c.frozen.is_none() && !c.domain.any_periodic(), ss::have_kick8(), ss::have_kick4()) {
+            (true, true, _) => 8,
+            (true, false, true) => 4,
+            _ => 0,
+        };
         let (bad, v2, d2) = c
             .team
             .map(tasks, |(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
@@ -801,29 +805,32 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 if c.mode == Finish::None {
                     return (bad, v2, d2);
                 }
-                // the integrator's work, eight particles at a time in vectors where it can run so
-                // (an open box, none frozen), then the rest one by one; both the same arithmetic
+                // the integrator's work, eight (AVX-512) or four (AVX2) particles at a time in
+                // vectors where it can run so (an open box, none frozen), then the rest one by
+                // one; both the same arithmetic
                 let drift = c.mode == Finish::KickDrift;
                 // this task's positions at the last build, if they match
                 let x_ref = have_ref.then(|| &st.x_ref[c0..c0 + xs.len()]);
                 #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
                 let mut a0 = 0;
                 #[cfg(target_arch = "x86_64")]
-                if vector_kick {
+                if kick_width > 0 {
                     let mut max = ss::Maxima8::default();
-                    while a0 + 8 <= xs.len() {
-                        // SAFETY: AVX-512 F was detected (`vector_kick`); kick8 checks the lengths
+                    while a0 + kick_width <= xs.len() {
+                        // SAFETY: AVX-512 F or AVX2 was detected (`kick_width`); the kicks check
+                        // the lengths
                         let small = unsafe {
                             let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
-                            if drift {
-                                ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
-                            } else {
-                                ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                            match (kick_width, drift) {
+                                (8, true) => ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
+                                (8, false) => ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
+                                (_, true) => ss::kick4::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
+                                (_, false) => ss::kick4::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
                             }
                         };
                         if !small {
                             // a number not finite or near overflow: the scalar notes find which
-                            for a in a0..a0 + 8 {
+                            for a in a0..a0 + kick_width {
                                 ss::note_kicked(
                                     c0 + a,
                                     drift,
@@ -836,7 +843,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                                 );
                             }
                         }
-                        a0 += 8;
+                        a0 += kick_width;
                     }
                     let (mv, md) = max.max();
                     (v2, d2) = (v2.max(mv), d2.max(md));

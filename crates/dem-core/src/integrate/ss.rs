@@ -278,23 +278,162 @@ pub unsafe fn kick8<const DRIFT: bool>(
     true
 }
 
+/// Whether [`kick4`] may run here (AVX2, detected at run time): the kick of machines without
+/// AVX-512 F.
+pub fn have_kick4() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`kick8`] for the four particles `a..a + 4`, under AVX2: four particles' vectors are 12
+/// numbers, three registers of four; the same operations in the same order, so bit-identical to
+/// the scalar code as well. The notes go to lanes 0..4 of `max`.
+///
+/// # Safety
+/// The machine must have AVX2 ([`have_kick4`]). Every slice must hold at least `a + 4` entries
+/// (checked).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn kick4<const DRIFT: bool>(
+    a: usize,
+    x: &mut [V3],
+    v: &mut [V3],
+    w: &mut [V3],
+    vp: &mut [V3],
+    wp: &mut [V3],
+    f: &[V3],
+    t: &[V3],
+    mass: &[f64],
+    inertia: &[f64],
+    h: f64,
+    dt: f64,
+    predict: bool,
+    x_ref: Option<&[V3]>,
+    max: &mut Maxima8,
+) -> bool {
+    use crate::simd::component4;
+    use std::arch::x86_64::*;
+    let n = a + 4;
+    assert!(x.len() >= n && v.len() >= n && w.len() >= n && vp.len() >= n && wp.len() >= n);
+    assert!(f.len() >= n && t.len() >= n && mass.len() >= n && inertia.len() >= n);
+    assert!(x_ref.is_none_or(|r| r.len() >= n));
+    // lane k of register r holds component (4 r + k) mod 3 of particle (4 r + k) / 3: the
+    // particles of the three registers' lanes are 0 0 0 1, 1 1 2 2 and 2 3 3 3
+    let spread = |r: usize, q: __m256d| match r {
+        0 => _mm256_permute4x64_pd::<0b01_00_00_00>(q),
+        1 => _mm256_permute4x64_pd::<0b10_10_01_01>(q),
+        _ => _mm256_permute4x64_pd::<0b11_11_11_10>(q),
+    };
+    let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
+    let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
+    let hv = _mm256_set1_pd(h);
+    let hm = _mm256_div_pd(hv, _mm256_loadu_pd(mass.as_ptr().add(a)));
+    let hi = _mm256_div_pd(hv, _mm256_loadu_pd(inertia.as_ptr().add(a)));
+    let dtv = _mm256_set1_pd(dt);
+    let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
+    let (pf, pt) = (ptr(f), ptr(t));
+    let abs = |q: __m256d| _mm256_andnot_pd(_mm256_set1_pd(-0.0), q);
+    let mut small = 0xf;
+    let (mut sv, mut sd) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
+    for r in 0..3 {
+        let o = 4 * r;
+        let dv = _mm256_mul_pd(_mm256_loadu_pd(pf.add(o)), spread(r, hm));
+        let dw = _mm256_mul_pd(_mm256_loadu_pd(pt.add(o)), spread(r, hi));
+        let mut vv = _mm256_add_pd(_mm256_loadu_pd(pv.add(o)), dv);
+        let mut ww = _mm256_add_pd(_mm256_loadu_pd(pw.add(o)), dw);
+        let xx;
+        if DRIFT {
+            vv = _mm256_add_pd(vv, dv);
+            ww = _mm256_add_pd(ww, dw);
+            xx = _mm256_add_pd(_mm256_loadu_pd(px.add(o)), _mm256_mul_pd(vv, dtv));
+            _mm256_storeu_pd(px.add(o), xx);
+            let (vpp, wpp) = if predict { (_mm256_add_pd(vv, dv), _mm256_add_pd(ww, dw)) } else { (vv, ww) };
+            _mm256_storeu_pd(pvp.add(o), vpp);
+            _mm256_storeu_pd(pwp.add(o), wpp);
+            sv[r] = _mm256_mul_pd(vpp, vpp);
+            if let Some(xr) = x_ref {
+                let d = _mm256_sub_pd(xx, _mm256_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
+                sd[r] = _mm256_mul_pd(d, d);
+            }
+        } else {
+            xx = _mm256_loadu_pd(px.add(o));
+        }
+        _mm256_storeu_pd(pv.add(o), vv);
+        _mm256_storeu_pd(pw.add(o), ww);
+        // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
+        let size = _mm256_add_pd(_mm256_add_pd(abs(vv), abs(ww)), abs(xx));
+        small &= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(size, _mm256_set1_pd(3e307)));
+    }
+    if small != 0xf {
+        return false;
+    }
+    if DRIFT {
+        let norm2 = |s: &[__m256d; 3]| _mm256_add_pd(_mm256_add_pd(component4(s, 0), component4(s, 1)), component4(s, 2));
+        let v2 = _mm256_max_pd(norm2(&sv), _mm256_loadu_pd(max.v2.as_ptr()));
+        _mm256_storeu_pd(max.v2.as_mut_ptr(), v2);
+        let d2 = if x_ref.is_some() { _mm256_max_pd(norm2(&sd), _mm256_loadu_pd(max.d2.as_ptr())) } else { _mm256_set1_pd(f64::INFINITY) };
+        _mm256_storeu_pd(max.d2.as_mut_ptr(), d2);
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    /// kick8 against the particle pass's scalar code (closing kick, then `open_step`), for both
-    /// modes and both dashpot predictions, on numbers of many magnitudes: bit for bit.
+    /// kick8 (width 8) or kick4 (width 4) on particles `a..a + width`, if the machine runs it.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::too_many_arguments)]
+    fn kick_w(
+        width: usize,
+        drift: bool,
+        a: usize,
+        (x, v, w, vp, wp): (&mut [V3], &mut [V3], &mut [V3], &mut [V3], &mut [V3]),
+        (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
+        (h, dt, predict): (f64, f64, bool),
+        x_ref: Option<&[V3]>,
+        max: &mut Maxima8,
+    ) -> Option<bool> {
+        // SAFETY: each kick runs only where its feature was detected
+        unsafe {
+            Some(match (width, drift) {
+                (8, _) if !have_kick8() => return None,
+                (4, _) if !have_kick4() => return None,
+                (8, true) => kick8::<true>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (8, false) => kick8::<false>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (4, true) => kick4::<true>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (4, false) => kick4::<false>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                _ => unreachable!("no kick of width {width}"),
+            })
+        }
+    }
+
+    /// kick8 and kick4 against the particle pass's scalar code (closing kick, then
+    /// `open_step`), for both modes and both dashpot predictions, on numbers of many magnitudes:
+    /// bit for bit.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn kick8_is_the_scalar_kick_bit_for_bit() {
-        if !have_kick8() {
-            eprintln!("no AVX-512 F here: kick8 is not used, nothing to compare");
-            return;
+    fn kick8_and_kick4_are_the_scalar_kick_bit_for_bit() {
+        for width in [8, 4] {
+            if !kick_bit_for_bit(width) {
+                eprintln!("the kick of width {width} does not run here: nothing to compare");
+            }
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn kick_bit_for_bit(width: usize) -> bool {
         let mut rng = Rng::new(7);
         let mut num = |scale: f64| (rng.uniform() - 0.5) * scale * 10f64.powi((rng.next_u64() % 7) as i32 - 3);
-        let n = 11; // a start offset of 3 and eight particles
+        let n = 3 + width; // a start offset of 3, then the particles kicked
         let vecs = |num: &mut dyn FnMut(f64) -> f64, s: f64| (0..n).map(|_| V3::new(num(s), num(s), num(s))).collect::<Vec<V3>>();
         for (drift, predict) in [(true, true), (true, false), (false, true)] {
             let (x0, v0, w0) = (vecs(&mut num, 1e-2), vecs(&mut num, 1.0), vecs(&mut num, 100.0));
@@ -306,23 +445,20 @@ mod tests {
             let (h, dt) = (0.5e-6, 1e-6);
             let (mut x, mut v, mut w, mut vp, mut wp) = (x0.clone(), v0.clone(), w0.clone(), vp0.clone(), wp0.clone());
             let mut max = Maxima8::default();
-            let small = unsafe {
-                if drift {
-                    kick8::<true>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict, Some(&x_ref), &mut max)
-                } else {
-                    kick8::<false>(3, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, h, dt, predict, Some(&x_ref), &mut max)
-                }
+            let state = (&mut x[..], &mut v[..], &mut w[..], &mut vp[..], &mut wp[..]);
+            let Some(small) = kick_w(width, drift, 3, state, (&f, &t, &mass, &inertia), (h, dt, predict), Some(&x_ref), &mut max) else {
+                return false;
             };
             let open = Domain::open();
             // the notes: the scalar code's maxima over the eight, bit for bit
             let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0, 0.0);
-            for i in 3..11 {
+            for i in 3..n {
                 note_kicked(i, drift, (&x[i], &v[i], &w[i], &vp[i]), Some(&x_ref[i]), &open, &mut bad, &mut v2, &mut d2);
             }
             assert!(small && bad == usize::MAX);
             assert_eq!((max.max().0.to_bits(), max.max().1.to_bits()), (v2.to_bits(), d2.to_bits()), "drift {drift}, predict {predict}");
             // and lane by lane (one call: each lane holds its own particle's)
-            for (k, i) in (3..11).enumerate() {
+            for (k, i) in (3..n).enumerate() {
                 let (v2, d2) = if drift { (vp[i].norm_squared(), open.delta(&x[i], &x_ref[i]).norm_squared()) } else { (0.0, 0.0) };
                 assert_eq!(
                     (max.v2[k].to_bits(), max.d2[k].to_bits()),
@@ -332,7 +468,7 @@ mod tests {
             }
             for i in 0..n {
                 let (mut xs, mut vs, mut ws, mut vps, mut wps) = (x0[i], v0[i], w0[i], vp0[i], wp0[i]);
-                if (3..11).contains(&i) {
+                if (3..n).contains(&i) {
                     let dv = f[i] * (h / mass[i]);
                     let dw = t[i] * (h / inertia[i]);
                     vs += dv;
@@ -347,26 +483,40 @@ mod tests {
                 }
             }
         }
+        true
     }
 
-    /// kick8's notes hand a state that is not finite, or near overflow, to the scalar notes; and
-    /// without positions of the last build the displacement is infinite, as in `note_kicked`.
+    /// kick8's and kick4's notes hand a state that is not finite, or near overflow, to the scalar
+    /// notes; and without positions of the last build the displacement is infinite, as in
+    /// `note_kicked`.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn kick8_hands_blown_up_states_to_the_scalar_notes() {
-        if !have_kick8() {
-            eprintln!("no AVX-512 F here: kick8 is not used, nothing to check");
-            return;
+    fn kick8_and_kick4_hand_blown_up_states_to_the_scalar_notes() {
+        for width in [8, 4] {
+            if !hands_blown_up_states_on(width) {
+                eprintln!("the kick of width {width} does not run here: nothing to check");
+            }
         }
-        let n = 8;
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn hands_blown_up_states_on(width: usize) -> bool {
+        let n = width;
         let one = |c: f64| vec![V3::new(c, -c, 0.5 * c); n];
         let (f, t, mass, inertia) = (one(1e-6), one(1e-9), vec![1e-6; n], vec![1e-13; n]);
         let run = |v0: Vec<V3>, x_ref: Option<&[V3]>| {
             let (mut x, mut v, mut w, mut vp, mut wp) = (one(1e-3), v0, one(1.0), one(0.0), one(0.0));
             let mut max = Maxima8::default();
-            let small =
-                unsafe { kick8::<true>(0, &mut x, &mut v, &mut w, &mut vp, &mut wp, &f, &t, &mass, &inertia, 0.5e-6, 1e-6, true, x_ref, &mut max) };
+            let state = (&mut x[..], &mut v[..], &mut w[..], &mut vp[..], &mut wp[..]);
+            let small = kick_w(width, true, 0, state, (&f, &t, &mass, &inertia), (0.5e-6, 1e-6, true), x_ref, &mut max);
             (small, max.max())
+        };
+        if run(one(0.1), None).0.is_none() {
+            return false;
+        }
+        let run = |v0: Vec<V3>, x_ref: Option<&[V3]>| {
+            let (small, m) = run(v0, x_ref);
+            (small == Some(true), m)
         };
         let fine = one(0.1);
         let (small, (v2, d2)) = run(fine.clone(), None);
@@ -375,14 +525,15 @@ mod tests {
         assert!(small && d2 > 0.0 && d2.is_finite());
         for blown in [f64::NAN, f64::INFINITY, -f64::INFINITY, 4e307, -1e308] {
             let mut v0 = fine.clone();
-            v0[5].y = blown;
+            v0[width - 3].y = blown;
             let (small, (v2, d2)) = run(v0, None);
             assert!(!small, "{blown:e} not handed on");
             assert_eq!((v2, d2), (0.0, 0.0), "{blown:e}: the maxima were noted although handed on");
         }
         // below the bound the nine numbers' sum is finite, and kick8 keeps the notes
         let mut v0 = fine.clone();
-        v0[5].y = 2e307;
+        v0[width - 3].y = 2e307;
         assert!(run(v0, None).0);
+        true
     }
 }
