@@ -44,13 +44,104 @@ pub(crate) unsafe fn component4(r: &[__m256d; 3], c: usize) -> __m256d {
     }
 }
 
+/// For a mask of four lanes (bit k: lane k kept), the 32-bit element indices that move the kept
+/// lanes of four 64-bit numbers to the front in order (`_mm256_permutevar8x32_*`); the lanes
+/// after them are don't-cares. Row `m` of [`COMPRESS32`] does the same for four 32-bit numbers.
+#[cfg(target_arch = "x86_64")]
+pub(crate) static COMPRESS64: [[u32; 8]; 16] = compress_table(true);
+#[cfg(target_arch = "x86_64")]
+pub(crate) static COMPRESS32: [[u32; 8]; 16] = compress_table(false);
+
+#[cfg(target_arch = "x86_64")]
+const fn compress_table(wide: bool) -> [[u32; 8]; 16] {
+    let mut t = [[0u32; 8]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut k, mut o) = (0, 0);
+        while k < 4 {
+            if m & (1 << k) != 0 {
+                if wide {
+                    t[m][2 * o] = 2 * k as u32;
+                    t[m][2 * o + 1] = 2 * k as u32 + 1;
+                } else {
+                    t[m][o] = k as u32;
+                }
+                o += 1;
+            }
+            k += 1;
+        }
+        m += 1;
+    }
+    t
+}
+
+/// The kept lanes (`mask`, bit k for lane k) of four 64-bit numbers, moved to the front in order.
+///
+/// # Safety
+/// The machine has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn compress4_pd(q: __m256d, mask: i32) -> __m256d {
+    // SAFETY: the load reads one table row (mask below 16)
+    let idx = unsafe { _mm256_loadu_si256(COMPRESS64[(mask & 0xf) as usize].as_ptr() as *const __m256i) };
+    _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(q), idx))
+}
+
+/// The kept lanes of four 32-bit numbers (the low half of `q`), moved to the front in order.
+///
+/// # Safety
+/// The machine has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn compress4_epi32(q: __m128i, mask: i32) -> __m128i {
+    // SAFETY: as above
+    let idx = unsafe { _mm256_loadu_si256(COMPRESS32[(mask & 0xf) as usize].as_ptr() as *const __m256i) };
+    _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(q), idx))
+}
+
+/// The 3-vectors at `p[3 idx[k]..3 idx[k] + 3]` for k = 0..4, as registers of their x, y and z
+/// components: four row loads (masked to three numbers, so the last vector of an array reads
+/// nothing past it) and a 4 x 4 transpose. On AMD's Zen 3 this is much cheaper than three
+/// hardware gathers.
+///
+/// # Safety
+/// The machine has AVX2; every `p[3 idx[k] + c]`, c < 3, lies within one allocation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn rows4(p: *const f64, idx: [u32; 4]) -> [__m256d; 3] {
+    // SAFETY: each load reads the three numbers of one vector (the caller's promise)
+    unsafe {
+        let m = _mm256_setr_epi64x(-1, -1, -1, 0);
+        let row = |k: usize| _mm256_maskload_pd(p.add(3 * idx[k] as usize), m);
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1)); // x0 x1 z0 z1 | y0 y1 0 0
+        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        [_mm256_permute2f128_pd::<0x20>(t0, t2), _mm256_permute2f128_pd::<0x20>(t1, t3), _mm256_permute2f128_pd::<0x31>(t0, t2)]
+    }
+}
+
+/// `p[idx[k]]` for k = 0..4 as one register.
+///
+/// # Safety
+/// The machine has AVX2; every `p[idx[k]]` lies within one allocation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn pick4(p: *const f64, idx: [u32; 4]) -> __m256d {
+    // SAFETY: the caller's promise
+    unsafe { _mm256_setr_pd(*p.add(idx[0] as usize), *p.add(idx[1] as usize), *p.add(idx[2] as usize), *p.add(idx[3] as usize)) }
+}
+
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
 
-    /// component4 against the plain definition.
+    /// component4, rows4, pick4 and the compress tables against the plain definitions.
     #[test]
-    fn avx2_helpers_sort() {
+    fn avx2_helpers_sort_and_compress() {
         if !std::is_x86_feature_detected!("avx2") {
             eprintln!("no AVX2 here: nothing to check");
             return;
@@ -62,6 +153,27 @@ mod tests {
                 let mut got = [0.0; 4];
                 _mm256_storeu_pd(got.as_mut_ptr(), component4(&r, c));
                 assert_eq!(got, [0, 1, 2, 3].map(|k| (3 * k + c) as f64), "component {c}");
+            }
+            let idx = [3u32, 0, 2, 3];
+            let rows = rows4(nums.as_ptr(), idx);
+            for (c, reg) in rows.iter().enumerate() {
+                let mut got = [0.0; 4];
+                _mm256_storeu_pd(got.as_mut_ptr(), *reg);
+                assert_eq!(got, idx.map(|k| (3 * k as usize + c) as f64), "rows4, component {c}");
+            }
+            let mut got = [0.0; 4];
+            _mm256_storeu_pd(got.as_mut_ptr(), pick4(nums.as_ptr(), idx));
+            assert_eq!(got, idx.map(|k| k as f64), "pick4");
+            let q = _mm256_setr_pd(10.0, 11.0, 12.0, 13.0);
+            let qi = _mm_setr_epi32(20, 21, 22, 23);
+            for m in 0..16 {
+                let kept: Vec<usize> = (0..4).filter(|k| m & (1 << k) != 0).collect();
+                let (mut got, mut goti) = ([0.0; 4], [0i32; 4]);
+                _mm256_storeu_pd(got.as_mut_ptr(), compress4_pd(q, m));
+                _mm_storeu_si128(goti.as_mut_ptr() as *mut __m128i, compress4_epi32(qi, m));
+                for (o, &k) in kept.iter().enumerate() {
+                    assert_eq!((got[o], goti[o]), (10.0 + k as f64, 20 + k as i32), "mask {m:04b}, lane {o}");
+                }
             }
         }
     }

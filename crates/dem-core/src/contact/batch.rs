@@ -332,6 +332,198 @@ pub(super) unsafe fn fetch8(x: &Inputs, l: usize, b: &mut Batch) -> bool {
     true
 }
 
+/// The widths of the vector gather and fetch the machine runs, checked once: 8 entries at a time
+/// ([`gather8`], [`fetch8`]) under AVX-512 F and VL, 4 ([`gather4`], [`fetch4`]) under AVX2, else
+/// 0 (the entry-by-entry code).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+pub(super) fn gather_width() -> usize {
+    static G: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *G.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if vector_gather() {
+                return 8;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return 4;
+            }
+        }
+        0
+    })
+}
+
+/// Lanes `0..4` whose 32-bit indices `v` lie below `n`, as a 4-bit mask (n at most i32::MAX:
+/// an index of 2^31 or more reads as negative and fails).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn below4(v: std::arch::x86_64::__m128i, n: usize) -> i32 {
+    use std::arch::x86_64::*;
+    let ok = _mm_and_si128(_mm_cmpgt_epi32(_mm_set1_epi32(n as i32), v), _mm_cmpgt_epi32(v, _mm_set1_epi32(-1)));
+    _mm_movemask_ps(_mm_castsi128_ps(ok))
+}
+
+/// [`gather8`] for four consecutive entries, under AVX2 (machines without AVX-512): the same
+/// reach test, on positions read by row loads and transposes ([`crate::simd::rows4`]), the kept
+/// entries moved to the front of each register by a permutation
+/// ([`crate::simd::compress4_pd`]) and stored whole (the lanes after `b.len` are don't-cares, as
+/// in the entry-by-entry gather). With `springs`, the four entries' tangential springs likewise,
+/// and all four cleared. Returns false, appending nothing, if an index lies outside `pos` (or
+/// `pos` holds more than 2^31 / 3 particles); needs room for four more lanes.
+///
+/// # Safety
+/// The machine has AVX2 ([`gather_width`] 4 or more).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn gather4(
+    pos: &[V3],
+    radius: &[f64],
+    nbr: &[u32; 4],
+    owner: &[u32; 4],
+    kk0: u32,
+    vdt: f64,
+    springs: Option<&mut [f64; 12]>,
+    b: &mut Batch,
+) -> bool {
+    use crate::simd::{compress4_epi32, compress4_pd, pick4, rows4};
+    use std::arch::x86_64::*;
+    let n = pos.len().min(radius.len());
+    assert!(b.len + 4 <= LANES);
+    if n > (i32::MAX / 3) as usize {
+        return false; // three times an index would not fit the gathers' 32-bit offsets
+    }
+    // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
+    // `radius` (every index is checked below n) and the batch (four lanes of room, asserted).
+    unsafe {
+        let vj = _mm_loadu_si128(nbr.as_ptr() as *const __m128i);
+        let vi = _mm_loadu_si128(owner.as_ptr() as *const __m128i);
+        if below4(vj, n) & below4(vi, n) != 0xf {
+            return false;
+        }
+        let p = pos.as_ptr() as *const f64;
+        let (xi, xj) = (rows4(p, *owner), rows4(p, *nbr));
+        let (dx, dy, dz) = (_mm256_sub_pd(xi[0], xj[0]), _mm256_sub_pd(xi[1], xj[1]), _mm256_sub_pd(xi[2], xj[2]));
+        let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+        let r = radius.as_ptr();
+        let reach = _mm256_add_pd(_mm256_add_pd(pick4(r, *owner), pick4(r, *nbr)), _mm256_set1_pd(vdt));
+        let keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach)));
+        let l = b.len;
+        let kk = _mm_add_epi32(_mm_set1_epi32(kk0 as i32), _mm_setr_epi32(0, 1, 2, 3));
+        _mm_storeu_si128(b.kk.as_mut_ptr().add(l) as *mut _, compress4_epi32(kk, keep));
+        _mm_storeu_si128(b.i.as_mut_ptr().add(l) as *mut _, compress4_epi32(vi, keep));
+        _mm_storeu_si128(b.j.as_mut_ptr().add(l) as *mut _, compress4_epi32(vj, keep));
+        _mm256_storeu_pd(b.d[0].as_mut_ptr().add(l), compress4_pd(dx, keep));
+        _mm256_storeu_pd(b.d[1].as_mut_ptr().add(l), compress4_pd(dy, keep));
+        _mm256_storeu_pd(b.d[2].as_mut_ptr().add(l), compress4_pd(dz, keep));
+        _mm256_storeu_pd(b.r2.as_mut_ptr().add(l), compress4_pd(r2, keep));
+        if let Some(sp) = springs {
+            let p = sp.as_mut_ptr();
+            if keep != 0 {
+                let r = [_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)), _mm256_loadu_pd(p.add(8))];
+                for (c, s) in b.s.iter_mut().enumerate() {
+                    _mm256_storeu_pd(s.as_mut_ptr().add(l), compress4_pd(crate::simd::component4(&r, c), keep));
+                }
+            }
+            let z = _mm256_setzero_pd();
+            for o in [0, 4, 8] {
+                _mm256_storeu_pd(p.add(o), z);
+            }
+        }
+        b.len = l + keep.count_ones() as usize;
+    }
+    true
+}
+
+/// The kept lanes' other inputs ([`fetch8`] or [`fetch4`] by [`gather_width`]) from lane 0 on,
+/// as far as the vector fetch goes; returns the first lane it did not fill (`b.len` unless an
+/// index was out of range: the scalar fetch fills the rest).
+///
+/// # Safety
+/// The machine has the features of the width ([`gather_width`] 8 or 4).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn fetch_lanes(x: &Inputs, b: &mut Batch) -> usize {
+    let width = gather_width();
+    let mut l = 0;
+    // SAFETY: the caller's promise
+    while l < b.len && unsafe { if width == 8 { fetch8(x, l, b) } else { fetch4(x, l, b) } } {
+        l += width;
+    }
+    l.min(b.len)
+}
+
+/// [`fetch8`] for lanes `l..l + 4` (those below `b.len`), under AVX2: the same inputs, by row
+/// loads and transposes ([`crate::simd::rows4`]; the hardware gathers of `fetch8` cost more on
+/// AMD's Zen 3 than the scalar fetch). Returns false if an index lies outside its array (the
+/// scalar fetch then fills these lanes).
+///
+/// # Safety
+/// The machine has AVX2 ([`gather_width`] 4 or more).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) unsafe fn fetch4(x: &Inputs, l: usize, b: &mut Batch) -> bool {
+    use crate::simd::{pick4, rows4};
+    use std::arch::x86_64::*;
+    use std::mem::{offset_of, size_of};
+    let n = x.vel.len().min(x.omega.len()).min(x.radius.len()).min(x.mass.len()).min(x.material.len());
+    let (params, nm) = x.table;
+    const STRIDE: usize = size_of::<PairParams>() / 8;
+    assert!(l + 4 <= LANES && l < b.len);
+    if params.len() > u32::MAX as usize / STRIDE {
+        return false; // the parameters' offsets would not fit 32 bits
+    }
+    // the lanes past b.len read lane l's particles (their results are not used)
+    let count = b.len - l;
+    let lane = |ix: &[u32; LANES], k: usize| if k < count { ix[l + k] } else { ix[l] };
+    let (ii, jj) = ([0, 1, 2, 3].map(|k| lane(&b.i, k)), [0, 1, 2, 3].map(|k| lane(&b.j, k)));
+    if ii.iter().chain(&jj).any(|&k| k as usize >= n) {
+        return false;
+    }
+    // SAFETY (every block below): loads and stores stay within the batch's lanes l..l + 4 and
+    // within the arrays (every index is checked below its array's length).
+    unsafe {
+        let (v, w) = (x.vel.as_ptr() as *const f64, x.omega.as_ptr() as *const f64);
+        let (vi, vj, wi, wj) = (rows4(v, ii), rows4(v, jj), rows4(w, ii), rows4(w, jj));
+        for a in 0..3 {
+            _mm256_storeu_pd(b.dv[a].as_mut_ptr().add(l), _mm256_sub_pd(vi[a], vj[a]));
+            _mm256_storeu_pd(b.wi[a].as_mut_ptr().add(l), wi[a]);
+            _mm256_storeu_pd(b.wj[a].as_mut_ptr().add(l), wj[a]);
+        }
+        let (r, m) = (x.radius.as_ptr(), x.mass.as_ptr());
+        _mm256_storeu_pd(b.ri.as_mut_ptr().add(l), pick4(r, ii));
+        _mm256_storeu_pd(b.rj.as_mut_ptr().add(l), pick4(r, jj));
+        _mm256_storeu_pd(b.mi.as_mut_ptr().add(l), pick4(m, ii));
+        _mm256_storeu_pd(b.mj.as_mut_ptr().add(l), pick4(m, jj));
+        if let [one] = params {
+            // one material: every lane has the same parameters (no gathers)
+            _mm256_storeu_pd(b.k_n.as_mut_ptr().add(l), _mm256_set1_pd(one.k_n));
+            _mm256_storeu_pd(b.k_t.as_mut_ptr().add(l), _mm256_set1_pd(one.k_t));
+            _mm256_storeu_pd(b.damp.as_mut_ptr().add(l), _mm256_set1_pd(one.damp_n));
+            _mm256_storeu_pd(b.ct.as_mut_ptr().add(l), _mm256_set1_pd(one.ct_frac));
+            _mm256_storeu_pd(b.mu_s.as_mut_ptr().add(l), _mm256_set1_pd(one.mu_s));
+            _mm256_storeu_pd(b.mu_r.as_mut_ptr().add(l), _mm256_set1_pd(one.mu_r));
+            return true;
+        }
+        let pe = [0, 1, 2, 3].map(|k| x.material[ii[k] as usize] as usize * nm + x.material[jj[k] as usize] as usize);
+        if pe.iter().any(|&e| e >= params.len()) {
+            return false;
+        }
+        let ps = pe.map(|e| (e * STRIDE) as u32);
+        let p = params.as_ptr() as *const f64;
+        let field = |off: usize| pick4(p.add(off / 8), ps);
+        _mm256_storeu_pd(b.k_n.as_mut_ptr().add(l), field(offset_of!(PairParams, k_n)));
+        _mm256_storeu_pd(b.k_t.as_mut_ptr().add(l), field(offset_of!(PairParams, k_t)));
+        _mm256_storeu_pd(b.damp.as_mut_ptr().add(l), field(offset_of!(PairParams, damp_n)));
+        _mm256_storeu_pd(b.ct.as_mut_ptr().add(l), field(offset_of!(PairParams, ct_frac)));
+        _mm256_storeu_pd(b.mu_s.as_mut_ptr().add(l), field(offset_of!(PairParams, mu_s)));
+        _mm256_storeu_pd(b.mu_r.as_mut_ptr().add(l), field(offset_of!(PairParams, mu_r)));
+    }
+    true
+}
+
 /// `if c { a } else { b }`, which the vectorised loop computes as a select.
 #[inline(always)]
 fn sel(c: bool, a: f64, b: f64) -> f64 {

@@ -438,6 +438,72 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         deep
     }
 
+    /// The batched pass's gather, `WIDTH` (8 or 4) entries at a time from entry `e` on while that
+    /// many remain before `e1` ([`batch::gather8`] or [`batch::gather4`]), flushing full batches;
+    /// leaves `e` at the first entry not gathered. Compiled for AVX2, so that the four-wide
+    /// gather is inlined into the loop.
+    ///
+    /// # Safety
+    /// The machine has the features of the width: AVX-512 F and VL for 8, AVX2 for 4
+    /// ([`batch::gather_width`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn gather_entries<const WIDTH: usize, const FRICTION: bool, const TRUNCATE: bool>(
+        ctx: &ForceCtx,
+        sink: &mut Sink<T, R, W>,
+        b: &mut Batch,
+        e: &mut usize,
+        e1: usize,
+        base: usize,
+        vdt: f64,
+    ) {
+        let nl = ctx.nl;
+        // a history that is the tangential spring alone (three numbers at its start) is read and
+        // cleared by the gather in vectors
+        let spring_alone = FRICTION && !R::SPRING && size_of::<Hist<T, R, W>>() == 24 && std::mem::offset_of!(Hist<T, R, W>, 0) == 0;
+        while *e + WIDTH <= e1 {
+            if b.len + WIDTH > LANES {
+                sink.flush::<N, FRICTION, TRUNCATE>(ctx, b);
+            }
+            let (l0, k0) = (b.len, *e - base);
+            let (nbr, owner) = (&nl.nbr[*e..*e + WIDTH], &nl.owner[*e..*e + WIDTH]);
+            // with `spring_alone` the histories (the slice is checked to hold them) are three
+            // numbers each, the spring
+            let springs = spring_alone.then(|| sink.h[k0..k0 + WIDTH].as_mut_ptr() as *mut f64);
+            // SAFETY: the machine has the width's features (the caller's promise); `springs`
+            // points to 3 WIDTH numbers, as above
+            let gathered = unsafe {
+                if WIDTH == 8 {
+                    let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
+                    batch::gather8(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs.map(|p| &mut *(p as *mut [f64; 24])), b)
+                } else {
+                    let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
+                    batch::gather4(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs.map(|p| &mut *(p as *mut [f64; 12])), b)
+                }
+            };
+            if !gathered {
+                break; // an index out of range: the entry-by-entry gather reports it
+            }
+            if !spring_alone {
+                for l in l0..b.len {
+                    let kk = b.kk[l] as usize;
+                    let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
+                    for a in 0..3 {
+                        b.s[a][l] = s[a];
+                        b.th[a][l] = th[a];
+                    }
+                }
+                sink.h[k0..k0 + WIDTH].fill(Default::default());
+            }
+            sink.t[k0..k0 + WIDTH].fill(false);
+            *e += WIDTH;
+        }
+        if b.len == LANES {
+            sink.flush::<N, FRICTION, TRUNCATE>(ctx, b);
+        }
+    }
+
     /// Pass 1 over block `c` in batches ([`super::batch`]), for the laws it covers (Hooke or
     /// Hertz, a tangential spring or none, a rolling spring or none, no twisting resistance, no
     /// hybrid rule): the same results as [`Self::pair_block`], bit for bit.
@@ -465,42 +531,15 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let (mut e, e1) = (base, nl.start[c1] as usize);
         let vdt = ctx.v_max * ctx.dt;
-        // eight entries at a time where the machine gathers in vectors (an open box, no inert
-        // particles): the same lanes as the entry-by-entry gather below
+        // eight (AVX-512) or four (AVX2) entries at a time where the machine gathers in vectors
+        // (an open box, no inert particles): the same lanes as the entry-by-entry gather below
         #[cfg(target_arch = "x86_64")]
-        if !INERT && !ctx.domain.any_periodic() && batch::vector_gather() {
-            // a history that is the tangential spring alone (three numbers at its start) is read
-            // and cleared by the gather in vectors
-            let spring_alone = FRICTION && !R::SPRING && size_of::<Hist<T, R, W>>() == 24 && std::mem::offset_of!(Hist<T, R, W>, 0) == 0;
-            while e + 8 <= e1 {
-                if b.len + 8 > LANES {
-                    sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
-                }
-                let (l0, k0) = (b.len, e - base);
-                let (Ok(nbr), Ok(owner)) = (nl.nbr[e..e + 8].try_into(), nl.owner[e..e + 8].try_into()) else { break };
-                // SAFETY: with `spring_alone` the eight histories (the slice is checked to hold
-                // them) are 24 numbers, each history's spring (its three numbers) at its start
-                let springs = spring_alone.then(|| unsafe { &mut *(sink.h[k0..k0 + 8].as_mut_ptr() as *mut [f64; 24]) });
-                // SAFETY: the machine has the features (checked above).
-                if !unsafe { batch::gather8(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs, &mut b) } {
-                    break; // an index out of range: the gather below reports it
-                }
-                if !spring_alone {
-                    for l in l0..b.len {
-                        let kk = b.kk[l] as usize;
-                        let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
-                        for a in 0..3 {
-                            b.s[a][l] = s[a];
-                            b.th[a][l] = th[a];
-                        }
-                    }
-                    sink.h[k0..k0 + 8].fill(Default::default());
-                }
-                sink.t[k0..k0 + 8].fill(false);
-                e += 8;
-            }
-            if b.len == LANES {
-                sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
+        if !INERT && !ctx.domain.any_periodic() {
+            // SAFETY: the machine has the features of the width (`gather_width`)
+            match batch::gather_width() {
+                8 => unsafe { Self::gather_entries::<8, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, vdt) },
+                4 => unsafe { Self::gather_entries::<4, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, vdt) },
+                _ => {}
             }
         }
         for e in e..e1 {
@@ -610,11 +649,11 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
     /// pass's, in its order); empties the batch.
     fn flush<N: Normal, const FRICTION: bool, const TRUNCATE: bool>(&mut self, ctx: &ForceCtx, b: &mut Batch) {
         // the rest of the kept lanes' inputs (the gather took only what the reach test needs),
-        // eight lanes at a time where the machine gathers in vectors
+        // eight or four lanes at a time where the machine gathers in vectors
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut l0 = 0;
         #[cfg(target_arch = "x86_64")]
-        if batch::vector_gather() {
+        if batch::gather_width() > 0 {
             let x = batch::Inputs {
                 vel: ctx.vel,
                 omega: ctx.omega,
@@ -624,10 +663,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
                 table: ctx.table.pairs(),
             };
             // SAFETY: the machine has the features (checked above).
-            while l0 < b.len && unsafe { batch::fetch8(&x, l0, b) } {
-                l0 += 8;
-            }
-            l0 = l0.min(b.len);
+            l0 = unsafe { batch::fetch_lanes(&x, b) };
         }
         for l in l0..b.len {
             let (i, j) = (b.i[l] as usize, b.j[l] as usize);
