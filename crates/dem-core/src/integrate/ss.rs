@@ -389,6 +389,9 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    /// x, v, w, vp, wp: the state a kick changes.
+    type State<'a> = (&'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3]);
+
     /// kick8 (width 8) or kick4 (width 4) on particles `a..a + width`, if the machine runs it.
     #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
@@ -396,7 +399,7 @@ mod tests {
         width: usize,
         drift: bool,
         a: usize,
-        (x, v, w, vp, wp): (&mut [V3], &mut [V3], &mut [V3], &mut [V3], &mut [V3]),
+        (x, v, w, vp, wp): State,
         (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
         (h, dt, predict): (f64, f64, bool),
         x_ref: Option<&[V3]>,
