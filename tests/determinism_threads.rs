@@ -126,3 +126,47 @@ fn state_does_not_depend_on_the_skin() {
     assert_eq!(oa, oc);
     assert!(a == b && a == c, "the state depends on the skin");
 }
+
+/// The vector paths (AVX-512, AVX2; `DEM_SIMD` caps the level the machine has) and the scalar
+/// code give the same bits: the CLI's frames of a pile with friction alone (the gathers' vector
+/// springs) and with rolling resistance, at every level this machine runs, against `off`.
+#[test]
+fn cli_output_is_bit_identical_for_every_vector_level() {
+    let dir = scratch("vector-levels");
+    let levels = ["off", "avx2", "avx512"];
+    for (law, text) in [
+        ("friction", SCENE.replace("rolling-friction = 0.05\n", "").replace("twisting-friction = 0.05\n", "")),
+        ("rolling", SCENE.replace("twisting-friction = 0.05\n", "")),
+    ] {
+        let text = text.replace("count = 2500", "count = 1500").replace("duration = 0.004", "duration = 0.003");
+        let scene = dir.join(format!("{law}.toml"));
+        std::fs::write(&scene, &text).unwrap();
+        let mut frames: Vec<(String, Vec<u64>)> = vec![];
+        for level in levels {
+            let out = dir.join(format!("{law}-{level}"));
+            let run = std::process::Command::new(dem_suite::cli_path())
+                .args(["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"])
+                .env("DEM_SIMD", level)
+                .output()
+                .expect("run dem-cli");
+            let (stdout, stderr) = (String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
+            assert!(run.status.success(), "dem-cli failed at DEM_SIMD={level}: {stderr}");
+            // the summary names the level used: the one asked for, or the best the machine has
+            let used = ["off", "avx2", "avx512"].into_iter().find(|l| stdout.contains(&format!("vectors {l};"))).expect("summary names the vectors");
+            if frames.iter().any(|(u, _)| u == used) {
+                continue; // capped to a level already run
+            }
+            let f = hdf5::File::open(out.join(format!("{law}.h5"))).unwrap();
+            let mut all = vec![];
+            for name in ["position", "velocity", "angular_velocity"] {
+                let v: Vec<f64> = f.dataset(&format!("particles/all/{name}/value")).unwrap().read_raw().unwrap();
+                all.extend(v.iter().map(|x| x.to_bits()));
+            }
+            frames.push((used.to_string(), all));
+        }
+        eprintln!("{law}: levels run here: {:?}", frames.iter().map(|(l, _)| l.as_str()).collect::<Vec<_>>());
+        for (level, bits) in &frames[1..] {
+            assert!(*bits == frames[0].1, "{law}: the frames at DEM_SIMD={level} differ from the scalar code's");
+        }
+    }
+}

@@ -437,7 +437,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
     if !quiet {
         let ps = (sim.particles.len() as f64 * (total - steps_done) as f64).max(1.0);
         out!(
-            "{}: {} particles, {} steps (t = {:.4e} s) in {:.2} s stepping, {:.4} us per particle-step, {} threads; {} frames -> {}",
+            "{}: {} particles, {} steps (t = {:.4e} s) in {:.2} s stepping, {:.4} us per particle-step, {} threads, vectors {}; {} frames -> {}",
             scene.file,
             sim.particles.len(),
             total,
@@ -445,6 +445,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
             stepping.as_secs_f64(),
             stepping.as_secs_f64() * 1e6 / ps,
             rayon::current_num_threads(),
+            dem_core::simd::level().name(),
             writer.frames(),
             h5.display()
         );

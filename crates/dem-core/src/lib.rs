@@ -24,7 +24,7 @@ pub mod output;
 pub mod rng;
 pub mod scene;
 mod sim;
-mod simd;
+pub mod simd;
 pub mod state;
 pub mod team;
 pub mod walls;

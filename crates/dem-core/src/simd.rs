@@ -5,6 +5,62 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
+/// The vector instruction sets the vector paths use, best last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    /// The scalar code (and what the compiler vectorises for the baseline target).
+    Off,
+    /// AVX2: four lanes of f64.
+    Avx2,
+    /// AVX-512 F and VL: eight lanes.
+    Avx512,
+}
+
+impl Level {
+    /// Its name, as `DEM_SIMD` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Off => "off",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+}
+
+/// The level the vector paths use here, checked once: the best the machine has, capped by the
+/// environment variable `DEM_SIMD` (`avx512`, `avx2` or `off`) if set, so the paths can be
+/// compared on one machine. Every level gives bit-identical results.
+pub fn level() -> Level {
+    static L: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
+    *L.get_or_init(|| {
+        let have = machine_level();
+        match std::env::var("DEM_SIMD") {
+            Err(_) => have,
+            Ok(v) => match [Level::Off, Level::Avx2, Level::Avx512].into_iter().find(|l| l.name() == v.trim()) {
+                Some(cap) => cap.min(have),
+                None => {
+                    eprintln!("warning: DEM_SIMD={v:?} is not one of avx512, avx2, off; using {}", have.name());
+                    have
+                }
+            },
+        }
+    })
+}
+
+fn machine_level() -> Level {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = std::is_x86_feature_detected!("avx2");
+        if avx2 && std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl") {
+            return Level::Avx512;
+        }
+        if avx2 {
+            return Level::Avx2;
+        }
+    }
+    Level::Off
+}
+
 /// Component `c` (0, 1, 2) of eight consecutive 3-vectors held as 24 numbers in three registers
 /// (`r[0]` the first eight numbers): lane k of the result is component c of vector k. Number
 /// 3 k + c comes from registers 0 and 1 by one permutation, then with register 2 by another.

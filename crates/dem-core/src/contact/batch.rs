@@ -100,7 +100,7 @@ impl Batch {
     }
 }
 
-/// The vector width the machine offers, checked once.
+/// The vector width of the contact arithmetic ([`crate::simd::level`]).
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Width {
     Base,
@@ -111,19 +111,13 @@ enum Width {
 }
 
 fn width() -> Width {
-    static W: std::sync::OnceLock<Width> = std::sync::OnceLock::new();
-    *W.get_or_init(|| {
+    match crate::simd::level() {
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                return Width::Avx512;
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                return Width::Avx2;
-            }
-        }
-        Width::Base
-    })
+        crate::simd::Level::Avx512 => Width::Avx512,
+        #[cfg(target_arch = "x86_64")]
+        crate::simd::Level::Avx2 => Width::Avx2,
+        _ => Width::Base,
+    }
 }
 
 /// Every lane's contact (all `LANES`; the lanes past `len` hold harmless numbers). `FRICTION`:
@@ -154,20 +148,6 @@ fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, co
     lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
 }
 
-/// True if [`gather8`] runs on this machine (AVX-512 F and VL), checked once.
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-pub(super) fn vector_gather() -> bool {
-    static G: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *G.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        false
-    })
-}
-
 /// The gather of eight consecutive entries at once (an open box, no inert particles): the
 /// scalar gather's reach test for each (d = x_i - x_j, its square as `norm_squared` sums it,
 /// r_i + r_j + `vdt`), and the entries within reach appended, in entry order, as lanes (`kk`
@@ -178,7 +158,7 @@ pub(super) fn vector_gather() -> bool {
 /// particles); needs room for eight more lanes.
 ///
 /// # Safety
-/// The machine has AVX-512 F and VL ([`vector_gather`]).
+/// The machine has AVX-512 F and VL ([`gather_width`] 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
 #[allow(clippy::too_many_arguments)]
@@ -264,7 +244,7 @@ pub(super) struct Inputs<'a> {
 /// fetch then fills these lanes).
 ///
 /// # Safety
-/// The machine has AVX-512 F and VL ([`vector_gather`]).
+/// The machine has AVX-512 F and VL ([`gather_width`] 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
 pub(super) unsafe fn fetch8(x: &Inputs, l: usize, b: &mut Batch) -> bool {
@@ -332,24 +312,16 @@ pub(super) unsafe fn fetch8(x: &Inputs, l: usize, b: &mut Batch) -> bool {
     true
 }
 
-/// The widths of the vector gather and fetch the machine runs, checked once: 8 entries at a time
+/// The widths of the vector gather and fetch the machine runs ([`crate::simd::level`]): 8 entries at a time
 /// ([`gather8`], [`fetch8`]) under AVX-512 F and VL, 4 ([`gather4`], [`fetch4`]) under AVX2, else
 /// 0 (the entry-by-entry code).
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(super) fn gather_width() -> usize {
-    static G: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *G.get_or_init(|| {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if vector_gather() {
-                return 8;
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                return 4;
-            }
-        }
-        0
-    })
+    match crate::simd::level() {
+        crate::simd::Level::Avx512 => 8,
+        crate::simd::Level::Avx2 => 4,
+        crate::simd::Level::Off => 0,
+    }
 }
 
 /// Lanes `0..4` whose 32-bit indices `v` lie below `n`, as a 4-bit mask (n at most i32::MAX:

@@ -120,16 +120,9 @@ pub fn predict(
 // kick8 reads eight particles' vectors as 24 consecutive numbers
 const _: () = assert!(std::mem::size_of::<V3>() == 3 * std::mem::size_of::<f64>());
 
-/// Whether [`kick8`] may run here (AVX-512 F, detected at run time).
+/// Whether [`kick8`] may run here (AVX-512, detected at run time: [`crate::simd::level`]).
 pub fn have_kick8() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    crate::simd::level() == crate::simd::Level::Avx512
 }
 
 /// What the particle pass notes of particle `i` after its kick (state `x, v, w`, dashpot velocity
@@ -278,17 +271,10 @@ pub unsafe fn kick8<const DRIFT: bool>(
     true
 }
 
-/// Whether [`kick4`] may run here (AVX2, detected at run time): the kick of machines without
-/// AVX-512 F.
+/// Whether [`kick4`] may run here (AVX2, detected at run time: [`crate::simd::level`]): the
+/// kick of machines without AVX-512.
 pub fn have_kick4() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    crate::simd::level() >= crate::simd::Level::Avx2
 }
 
 /// [`kick8`] for the four particles `a..a + 4`, under AVX2: four particles' vectors are 12
