@@ -17,7 +17,10 @@
 //! ([`gather8`]: the partners' positions and radii by hardware gathers, the reach test in one
 //! compare, the entries within reach written by compress stores) and so does the fetch of the
 //! kept lanes' other inputs ([`fetch8`]); both compute exactly what the entry-by-entry code
-//! does. On the settle scene's dense segment this made the pair pass 13-18% faster.
+//! does. On the settle scene's dense segment this made the pair pass 13-18% faster. Where the
+//! machine has AVX2 but not AVX-512 ([`gather4`], [`fetch4`]), four entries at a time, the
+//! particles' vectors read by row loads and transposes instead of hardware gathers (slower than
+//! the scalar code on AMD's Zen 3), the kept lanes moved to the front by permutation tables.
 
 #[cfg(target_arch = "x86_64")]
 use crate::material::PairParams;
