@@ -327,24 +327,13 @@ pub(super) fn gather_width() -> usize {
     }
 }
 
-/// Lanes `0..4` whose 32-bit indices `v` lie below `n`, as a 4-bit mask (n at most i32::MAX:
-/// an index of 2^31 or more reads as negative and fails).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn below4(v: std::arch::x86_64::__m128i, n: usize) -> i32 {
-    use std::arch::x86_64::*;
-    let ok = _mm_and_si128(_mm_cmpgt_epi32(_mm_set1_epi32(n as i32), v), _mm_cmpgt_epi32(v, _mm_set1_epi32(-1)));
-    _mm_movemask_ps(_mm_castsi128_ps(ok))
-}
-
 /// [`gather8`] for four consecutive entries, under AVX2 (machines without AVX-512): the same
 /// reach test, on positions read by row loads and transposes ([`crate::simd::rows4`]), the kept
 /// entries moved to the front of each register by a permutation
 /// ([`crate::simd::compress4_pd`]) and stored whole (the lanes after `b.len` are don't-cares, as
 /// in the entry-by-entry gather). With `springs`, the four entries' tangential springs likewise,
-/// and all four cleared. Returns false, appending nothing, if an index lies outside `pos` (or
-/// `pos` holds more than 2^31 / 3 particles); needs room for four more lanes.
+/// and all four cleared. Returns false, appending nothing, if an index lies outside `pos`; needs
+/// room for four more lanes.
 ///
 /// # Safety
 /// The machine has AVX2 ([`gather_width`] 4 or more).
@@ -366,17 +355,14 @@ pub(super) unsafe fn gather4(
     use std::arch::x86_64::*;
     let n = pos.len().min(radius.len());
     assert!(b.len + 4 <= LANES);
-    if n > (i32::MAX / 3) as usize {
-        return false; // three times an index would not fit the gathers' 32-bit offsets
+    if nbr.iter().chain(owner).any(|&k| k as usize >= n) {
+        return false;
     }
     // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
     // `radius` (every index is checked below n) and the batch (four lanes of room, asserted).
     unsafe {
         let vj = _mm_loadu_si128(nbr.as_ptr() as *const __m128i);
         let vi = _mm_loadu_si128(owner.as_ptr() as *const __m128i);
-        if below4(vj, n) & below4(vi, n) != 0xf {
-            return false;
-        }
         let p = pos.as_ptr() as *const f64;
         let (xi, xj) = (rows4(p, *owner), rows4(p, *nbr));
         let (dx, dy, dz) = (_mm256_sub_pd(xi[0], xj[0]), _mm256_sub_pd(xi[1], xj[1]), _mm256_sub_pd(xi[2], xj[2]));
