@@ -159,3 +159,48 @@ fn one_material_agrees_bit_for_bit() {
     let c = agree(&one_material(&streams("", "friction = 0.5\nrolling-friction = 0.05", "", BOX)), 15000);
     assert!(c > 300, "the streams must collide and pile up");
 }
+
+/// Pairs of a sphere at rest and one approaching it at 2 m/s, with gaps from a tenth of the
+/// distance the mover covers in a step to twice it: the contacts that begin within the first
+/// steps' windows, which the batched pass must keep by each pair's own speeds (half the mover's
+/// reach, the resting sphere adding none) as the scalar pass does.
+#[test]
+fn contacts_beginning_within_a_step_agree_bit_for_bit() {
+    let (r, v, dt) = (0.5e-3, 2.0, 1.0e-6);
+    let (mut rest, mut movers) = (vec![], vec![]);
+    for k in 1..=20 {
+        let (y, gap) = (4.0 * r * k as f64, 0.1 * k as f64 * v * dt);
+        rest.push(format!("[0.0, {y:.9e}, 0.0]"));
+        movers.push(format!("[{:.12e}, {y:.9e}, 0.0]", -(2.0 * r + gap)));
+    }
+    let text = format!(
+        r#"
+[simulation]
+dt = {dt:e}
+duration = 1.0
+gravity = [0.0, 0.0, 0.0]
+
+[[material]]
+name = "a"
+density = 2500.0
+stiffness = 2000.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+material = "a"
+radius = {r:e}
+positions = [{}]
+
+[[particles]]
+material = "a"
+radius = {r:e}
+positions = [{}]
+velocity = [{v:e}, 0.0, 0.0]
+"#,
+        rest.join(", "),
+        movers.join(", ")
+    );
+    let c = agree(&text, 20);
+    assert!(c >= 10, "the pairs must come into contact within the first steps");
+}

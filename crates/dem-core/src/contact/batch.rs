@@ -4,7 +4,8 @@
 //!
 //! The scalar pass evaluates each pair's contact in a chain of dependent square roots, divisions
 //! and branches; one contact runs little faster than its latency allows. Here a block's pairs
-//! within reach are first gathered, one lane each, into arrays of `LANES` numbers per quantity
+//! within reach (of the two particles' reach radii: radius and speed, `reach_radii` in
+//! kernel.rs) are first gathered, one lane each, into arrays of `LANES` numbers per quantity
 //! (the pairs out of reach are settled on the way, as in the scalar pass); then one straight
 //! loop without branches computes every lane's contact (both the whole-step and the window
 //! force, chosen by a select), which the compiler turns into vector code (four or eight lanes
@@ -153,36 +154,34 @@ fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, co
 
 /// The gather of eight consecutive entries at once (an open box, no inert particles): the
 /// scalar gather's reach test for each (d = x_i - x_j, its square as `norm_squared` sums it,
-/// r_i + r_j + `vdt`), and the entries within reach appended, in entry order, as lanes (`kk`
-/// from `kk0`, i, j, d, r^2). `nbr` and `owner` hold the eight entries' j and i. With
-/// `springs`, the eight entries' tangential springs (their history, when it is the spring
-/// alone), the kept lanes' are appended to `b.s` likewise and all eight cleared. Returns false,
-/// appending nothing, if an index lies outside `pos` (or `pos` holds more than 2^31 / 3
-/// particles); needs room for eight more lanes.
+/// below the square of the sum of the two particles' `reach` radii), and the entries within
+/// reach appended, in entry order, as lanes (`kk` from `kk0`, i, j, d, r^2). `nbr` and `owner`
+/// hold the eight entries' j and i. With `springs`, the eight entries' tangential springs
+/// (their history, when it is the spring alone), the kept lanes' are appended to `b.s` likewise
+/// and all eight cleared. Returns false, appending nothing, if an index lies outside `pos` (or
+/// `pos` holds more than 2^31 / 3 particles); needs room for eight more lanes.
 ///
 /// # Safety
 /// The machine has AVX-512 F and VL ([`gather_width`] 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn gather8(
     pos: &[V3],
-    radius: &[f64],
+    reach: &[f64],
     nbr: &[u32; 8],
     owner: &[u32; 8],
     kk0: u32,
-    vdt: f64,
     springs: Option<&mut [f64; 24]>,
     b: &mut Batch,
 ) -> bool {
     use std::arch::x86_64::*;
-    let n = pos.len().min(radius.len());
+    let n = pos.len().min(reach.len());
     assert!(b.len + 8 <= LANES);
     if n > (i32::MAX / 3) as usize {
         return false; // three times an index would not fit the gathers' 32-bit offsets
     }
     // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
-    // `radius` (every index is checked below n) and the batch (eight lanes of room, asserted).
+    // `reach` (every index is checked below n) and the batch (eight lanes of room, asserted).
     unsafe {
         let vj = _mm256_loadu_si256(nbr.as_ptr() as *const __m256i);
         let vi = _mm256_loadu_si256(owner.as_ptr() as *const __m256i);
@@ -196,10 +195,9 @@ pub(super) unsafe fn gather8(
         let dy = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i3, p.add(1)), _mm512_i32gather_pd::<8>(j3, p.add(1)));
         let dz = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i3, p.add(2)), _mm512_i32gather_pd::<8>(j3, p.add(2)));
         let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
-        let r = radius.as_ptr();
+        let r = reach.as_ptr();
         let rs = _mm512_add_pd(_mm512_i32gather_pd::<8>(vi, r), _mm512_i32gather_pd::<8>(vj, r));
-        let reach = _mm512_add_pd(rs, _mm512_set1_pd(vdt));
-        let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(reach, reach));
+        let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(rs, rs));
         let l = b.len;
         let kk = _mm256_add_epi32(_mm256_set1_epi32(kk0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
         _mm256_mask_compressstoreu_epi32(b.kk.as_mut_ptr().add(l) as *mut _, keep, kk);
@@ -340,26 +338,24 @@ pub(super) fn gather_width() -> usize {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn gather4(
     pos: &[V3],
-    radius: &[f64],
+    reach: &[f64],
     nbr: &[u32; 4],
     owner: &[u32; 4],
     kk0: u32,
-    vdt: f64,
     springs: Option<&mut [f64; 12]>,
     b: &mut Batch,
 ) -> bool {
     use crate::simd::{compress4_epi32, compress4_pd, pick4, rows4};
     use std::arch::x86_64::*;
-    let n = pos.len().min(radius.len());
+    let n = pos.len().min(reach.len());
     assert!(b.len + 4 <= LANES);
     if nbr.iter().chain(owner).any(|&k| k as usize >= n) {
         return false;
     }
     // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
-    // `radius` (every index is checked below n) and the batch (four lanes of room, asserted).
+    // `reach` (every index is checked below n) and the batch (four lanes of room, asserted).
     unsafe {
         let vj = _mm_loadu_si128(nbr.as_ptr() as *const __m128i);
         let vi = _mm_loadu_si128(owner.as_ptr() as *const __m128i);
@@ -367,9 +363,9 @@ pub(super) unsafe fn gather4(
         let (xi, xj) = (rows4(p, *owner), rows4(p, *nbr));
         let (dx, dy, dz) = (_mm256_sub_pd(xi[0], xj[0]), _mm256_sub_pd(xi[1], xj[1]), _mm256_sub_pd(xi[2], xj[2]));
         let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-        let r = radius.as_ptr();
-        let reach = _mm256_add_pd(_mm256_add_pd(pick4(r, *owner), pick4(r, *nbr)), _mm256_set1_pd(vdt));
-        let keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach)));
+        let r = reach.as_ptr();
+        let rs = _mm256_add_pd(pick4(r, *owner), pick4(r, *nbr));
+        let keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs)));
         let l = b.len;
         let kk = _mm_add_epi32(_mm_set1_epi32(kk0 as i32), _mm_setr_epi32(0, 1, 2, 3));
         _mm_storeu_si128(b.kk.as_mut_ptr().add(l) as *mut _, compress4_epi32(kk, keep));
@@ -409,7 +405,15 @@ pub(super) unsafe fn fetch_lanes(x: &Inputs, b: &mut Batch) -> usize {
     let width = gather_width();
     let mut l = 0;
     // SAFETY: the caller's promise
-    while l < b.len && unsafe { if width == 8 { fetch8(x, l, b) } else { fetch4(x, l, b) } } {
+    while l < b.len
+        && unsafe {
+            if width == 8 {
+                fetch8(x, l, b)
+            } else {
+                fetch4(x, l, b)
+            }
+        }
+    {
         l += width;
     }
     l.min(b.len)

@@ -283,6 +283,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
+    /// The batched pass's reach radii ([`reach_radii`]).
+    reach: Vec<f64>,
 }
 
 /// One particle as a wall contact sees it.
@@ -456,7 +458,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         e: &mut usize,
         e1: usize,
         base: usize,
-        vdt: f64,
+        reach: &[f64],
     ) {
         let nl = ctx.nl;
         // a history that is the tangential spring alone (three numbers at its start) is read and
@@ -476,10 +478,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             let gathered = unsafe {
                 if WIDTH == 8 {
                     let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
-                    batch::gather8(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs.map(|p| &mut *(p as *mut [f64; 24])), b)
+                    batch::gather8(ctx.pos, reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 24])), b)
                 } else {
                     let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
-                    batch::gather4(ctx.pos, ctx.radius, nbr, owner, k0 as u32, vdt, springs.map(|p| &mut *(p as *mut [f64; 12])), b)
+                    batch::gather4(ctx.pos, reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 12])), b)
                 }
             };
             if !gathered {
@@ -518,6 +520,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         t: &mut [bool],
         af: &mut [V3],
         at: &mut [V3],
+        reach: &[f64],
     ) -> Option<(u32, u32)> {
         let nl = ctx.nl;
         let c0 = c * CHUNK;
@@ -530,15 +533,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let (mut e, e1) = (base, nl.start[c1] as usize);
-        let vdt = ctx.v_max * ctx.dt;
         // eight (AVX-512) or four (AVX2) entries at a time where the machine gathers in vectors
         // (an open box, no inert particles): the same lanes as the entry-by-entry gather below
         #[cfg(target_arch = "x86_64")]
         if !INERT && !ctx.domain.any_periodic() {
             // SAFETY: the machine has the features of the width (`gather_width`)
             match batch::gather_width() {
-                8 => unsafe { Self::gather_entries::<8, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, vdt) },
-                4 => unsafe { Self::gather_entries::<4, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, vdt) },
+                8 => unsafe { Self::gather_entries::<8, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, reach) },
+                4 => unsafe { Self::gather_entries::<4, FRICTION, TRUNCATE>(ctx, &mut sink, &mut b, &mut e, e1, base, reach) },
                 _ => {}
             }
         }
@@ -551,8 +553,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             // and the scatter writes it back for a pair in contact.
             let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
             let r2 = d.norm_squared();
-            let (ri, rj) = (ctx.radius[i], ctx.radius[j]);
-            let reach = (ri + rj) + vdt;
+            let reach = reach[i] + reach[j];
             let mut keep = r2 < reach * reach;
             if INERT {
                 keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
@@ -737,16 +738,20 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let k = self.laws;
         // the batched pass where it covers the laws (decided at compile time but for the rule)
         let batched = (N::HOOKE || N::HERTZ) && W::OFF && k.hybrid.is_none() && self.batch;
+        if batched {
+            reach_radii(ctx, &mut self.reach);
+        }
+        let reach = &self.reach[..];
         let rule = k.tan.batch_rule();
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
             (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),
             (false, false, _) => k.pair_block::<false>(ctx, c, n, h, o, t, af, at),
-            (true, false, None) => k.pair_block_batched::<false, false, false>(ctx, c, n, h, o, t, af, at),
-            (true, false, Some(false)) => k.pair_block_batched::<false, true, false>(ctx, c, n, h, o, t, af, at),
-            (true, false, Some(true)) => k.pair_block_batched::<false, true, true>(ctx, c, n, h, o, t, af, at),
-            (true, true, None) => k.pair_block_batched::<true, false, false>(ctx, c, n, h, o, t, af, at),
-            (true, true, Some(false)) => k.pair_block_batched::<true, true, false>(ctx, c, n, h, o, t, af, at),
-            (true, true, Some(true)) => k.pair_block_batched::<true, true, true>(ctx, c, n, h, o, t, af, at),
+            (true, false, None) => k.pair_block_batched::<false, false, false>(ctx, c, n, h, o, t, af, at, reach),
+            (true, false, Some(false)) => k.pair_block_batched::<false, true, false>(ctx, c, n, h, o, t, af, at, reach),
+            (true, false, Some(true)) => k.pair_block_batched::<false, true, true>(ctx, c, n, h, o, t, af, at, reach),
+            (true, true, None) => k.pair_block_batched::<true, false, false>(ctx, c, n, h, o, t, af, at, reach),
+            (true, true, Some(false)) => k.pair_block_batched::<true, true, false>(ctx, c, n, h, o, t, af, at, reach),
+            (true, true, Some(true)) => k.pair_block_batched::<true, true, true>(ctx, c, n, h, o, t, af, at, reach),
         });
         let deep = deep.into_iter().flatten().min();
         times.pairs += t0.elapsed().as_secs_f64();
@@ -1107,6 +1112,54 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     }
 }
 
+/// Each particle's reach radius for the batched pass's test of which pairs are computed: its
+/// radius plus half the distance its speed covers within the step. A pair can touch within the
+/// step's window only where its distance is below r_i + r_j + |v_n| dt / 2, and |v_n| (spin adds
+/// nothing along the normal) is at most |v_i| + |v_j|, so the pairs beyond the sum of their
+/// reach radii are out of contact (the margins, a millionth of a millionth, cover rounding and
+/// the spin's rounding along the normal). Per particle, rather than with the fastest particle's
+/// speed for all: in a settling pile most pairs within that wider reach are not in contact.
+fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
+    let h = 0.5 * ctx.dt;
+    out.resize(ctx.radius.len(), 0.0);
+    let tasks: Vec<_> = out.chunks_mut(FINISH_TASK).enumerate().collect();
+    ctx.team.map(tasks, |(c, out)| {
+        let c0 = c * FINISH_TASK;
+        let c1 = c0 + out.len();
+        let (r, v, w) = (&ctx.radius[c0..c1], &ctx.vel[c0..c1], &ctx.omega[c0..c1]);
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::level() != crate::simd::Level::Off {
+            // SAFETY: the machine has AVX2 (every level above Off does)
+            return unsafe { reach_block_avx2(out, r, v, w, h) };
+        }
+        reach_block(out, r, v, w, h)
+    });
+}
+
+/// [`reach_block`] compiled for AVX2 (four particles at a time rather than two).
+///
+/// # Safety
+/// The machine has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn reach_block_avx2(out: &mut [f64], radius: &[f64], vel: &[V3], omega: &[V3], h: f64) {
+    reach_block(out, radius, vel, omega, h)
+}
+
+/// [`reach_radii`] for one task's particles, `h` half the step.
+#[inline(always)]
+fn reach_block(out: &mut [f64], radius: &[f64], vel: &[V3], omega: &[V3], h: f64) {
+    const MARGIN: f64 = 1.0 + 1e-12;
+    let n = out.len().min(radius.len()).min(vel.len()).min(omega.len());
+    for i in 0..n {
+        let (r, v, w) = (radius[i], &vel[i], &omega[i]);
+        // |v| at most its components' absolute sum (no square root)
+        let speed = (v.x.abs() + v.y.abs()) + v.z.abs();
+        let spin = (w.x.abs() + w.y.abs()) + w.z.abs();
+        out[i] = r * MARGIN + h * (speed * MARGIN + 1e-12 * spin * r);
+    }
+}
+
 /// Builds the kernel for one scene: one monomorphised combination of laws, chosen here once.
 /// `tangential` is `None` for a frictionless scene.
 pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bool, twisting: bool) -> Box<dyn StepKernel> {
@@ -1120,6 +1173,7 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             touch: vec![],
             wall_hist: vec![],
             wall_touch: vec![],
+            reach: vec![],
         })
     }
     macro_rules! pick {
