@@ -1116,9 +1116,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 /// radius plus half the distance its speed covers within the step. A pair can touch within the
 /// step's window only where its distance is below r_i + r_j + |v_n| dt / 2, and |v_n| (spin adds
 /// nothing along the normal) is at most |v_i| + |v_j|, so the pairs beyond the sum of their
-/// reach radii are out of contact (the margins, a millionth of a millionth, cover rounding and
-/// the spin's rounding along the normal). Per particle, rather than with the fastest particle's
-/// speed for all: in a settling pile most pairs within that wider reach are not in contact.
+/// reach radii are out of contact. The margins, a millionth of a millionth, cover rounding; the
+/// radius's also covers the spin's rounding along the normal (a few 1e-16 of |w| r dt, below
+/// 1e-12 r for any spin short of a thousand radians a step). Per particle, rather than with the
+/// fastest particle's speed for all: in a settling pile most pairs within that wider reach are
+/// not in contact.
 fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
     let h = 0.5 * ctx.dt;
     out.resize(ctx.radius.len(), 0.0);
@@ -1126,13 +1128,13 @@ fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
     ctx.team.map(tasks, |(c, out)| {
         let c0 = c * FINISH_TASK;
         let c1 = c0 + out.len();
-        let (r, v, w) = (&ctx.radius[c0..c1], &ctx.vel[c0..c1], &ctx.omega[c0..c1]);
+        let (r, v) = (&ctx.radius[c0..c1], &ctx.vel[c0..c1]);
         #[cfg(target_arch = "x86_64")]
         if crate::simd::level() != crate::simd::Level::Off {
             // SAFETY: the machine has AVX2 (every level above Off does)
-            return unsafe { reach_block_avx2(out, r, v, w, h) };
+            return unsafe { reach_block_avx2(out, r, v, h) };
         }
-        reach_block(out, r, v, w, h)
+        reach_block(out, r, v, h)
     });
 }
 
@@ -1142,21 +1144,18 @@ fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
 /// The machine has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn reach_block_avx2(out: &mut [f64], radius: &[f64], vel: &[V3], omega: &[V3], h: f64) {
-    reach_block(out, radius, vel, omega, h)
+unsafe fn reach_block_avx2(out: &mut [f64], radius: &[f64], vel: &[V3], h: f64) {
+    reach_block(out, radius, vel, h)
 }
 
 /// [`reach_radii`] for one task's particles, `h` half the step.
 #[inline(always)]
-fn reach_block(out: &mut [f64], radius: &[f64], vel: &[V3], omega: &[V3], h: f64) {
+fn reach_block(out: &mut [f64], radius: &[f64], vel: &[V3], h: f64) {
     const MARGIN: f64 = 1.0 + 1e-12;
-    let n = out.len().min(radius.len()).min(vel.len()).min(omega.len());
-    for i in 0..n {
-        let (r, v, w) = (radius[i], &vel[i], &omega[i]);
+    for ((o, &r), v) in out.iter_mut().zip(radius).zip(vel) {
         // |v| at most its components' absolute sum (no square root)
         let speed = (v.x.abs() + v.y.abs()) + v.z.abs();
-        let spin = (w.x.abs() + w.y.abs()) + w.z.abs();
-        out[i] = r * MARGIN + h * (speed * MARGIN + 1e-12 * spin * r);
+        *o = r * MARGIN + h * speed * MARGIN;
     }
 }
 
