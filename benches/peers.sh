@@ -5,6 +5,11 @@
 # whole run, then the ratio of the engine's cost to each peer's on as many ranks as threads.
 # Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
+#          benches/peers.sh rounds [K]             (default K = 3)
+# `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
+# thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios and
+# their medians: on a shared machine whose speed drifts from minute to minute, the runs of one
+# round are minutes apart, not the tens of minutes of `all`.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 peers="$root/../shared/peers"
@@ -19,6 +24,44 @@ if [ ! -f "$work/settle-peers.toml" ]; then
   sed -i 's/^interval = 0.06$/interval = 0.01/' "$work/settle-peers.toml"
 fi
 results="$work/results"
+
+# the engine's whole-run cost on the settle scene, us per particle-step (argument: threads)
+engine_whole() {
+  "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$1" --timing 2>&1 >/dev/null |
+    awk -v n=10000 '/^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
+                    END { printf "%.4f\n", s[60000] / (n * 60000) * 1e6 }'
+}
+
+# LAMMPS's whole-run cost on the same scene, as ../shared/peers/run_all.sh runs it (argument: ranks)
+lammps_whole() {
+  local pre="" log="out/settle_lammps_10k_np$1.log"
+  [ "$1" -gt 1 ] && pre="mpirun --allow-run-as-root --bind-to core -np $1"
+  (cd "$work/peers" &&
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 $pre lmp -in in.settle.lmp -var data out/settle_10k.data \
+      -var lx 4.800000e-02 -var ly 3.000000e-02 -var s1 20000 -var s2 10000 -var s3 30000 -log "$log" > "$log.screen" 2>&1 &&
+    python parse_log.py "$log" LAMMPS-20220106 settle "$1" | awk '$1 == "TOTAL" { split($NF, f, "="); print f[2] }')
+}
+
+if [ "$what" = rounds ]; then
+  k="${2:-3}"
+  rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
+  mkdir -p "$work/peers/out"
+  (cd "$work/peers" && python gen_settle.py 40 25 10 out/settle_10k.data > /dev/null)
+  : > "$work/rounds.txt"
+  for r in $(seq 1 "$k"); do
+    for t in 1 2; do
+      l=$(lammps_whole "$t"); d=$(engine_whole "$t")
+      echo "ROUND $r threads=$t dem=$d lammps=$l ratio=$(awk -v d="$d" -v l="$l" 'BEGIN { printf "%.3f", d / l }') at $(date -u +%H:%M:%S)" |
+        tee -a "$work/rounds.txt"
+    done
+  done
+  for t in 1 2; do
+    awk -v t="threads=$t" '$3 == t { split($6, f, "="); print f[2] }' "$work/rounds.txt" | sort -g |
+      awk -v t="$t" '{ v[NR] = $1 } END { m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+                     printf "MEDIAN dem/LAMMPS-20220106 threads=ranks=%d: %.3f over %d rounds (target <= 0.5)\n", t, m, NR }'
+  done
+  exit 0
+fi
 if [ "$what" = all ] || [ "$what" = peers ]; then
   rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
   (cd "$work/peers" && ./run_all.sh settle10k) | grep -E "^(RESULT|TOTAL|SANITY|WALL|WARNING)" | tee "$work/peers.txt"
