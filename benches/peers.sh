@@ -50,7 +50,8 @@ if [ "$what" = rounds ]; then
   : > "$work/rounds.txt"
   for r in $(seq 1 "$k"); do
     for t in 1 2; do
-      l=$(lammps_whole "$t"); d=$(engine_whole "$t")
+      l=$(lammps_whole "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
+      d=$(engine_whole "$t")
       echo "ROUND $r threads=$t dem=$d lammps=$l ratio=$(awk -v d="$d" -v l="$l" 'BEGIN { printf "%.3f", d / l }') at $(date -u +%H:%M:%S)" |
         tee -a "$work/rounds.txt"
     done
