@@ -25,11 +25,17 @@ if [ ! -f "$work/settle-peers.toml" ]; then
 fi
 results="$work/results"
 
-# the engine's whole-run cost on the settle scene, us per particle-step (argument: threads)
-engine_whole() {
+# the engine on the settle scene: one RESULT line of us per particle-step by segment and for the
+# whole run (argument: threads)
+engine_run() {
   "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$1" --timing 2>&1 >/dev/null |
-    awk -v n=10000 '/^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
-                    END { printf "%.4f\n", s[60000] / (n * 60000) * 1e6 }'
+    awk -v t="$1" -v n=10000 '
+      /^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
+      END {
+        A = s[20000] / (n * 20000) * 1e6; B = (s[30000] - s[20000]) / (n * 10000) * 1e6
+        C = (s[60000] - s[30000]) / (n * 30000) * 1e6; W = s[60000] / (n * 60000) * 1e6
+        printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step\n", t, n, A, B, C, W
+      }'
 }
 
 # LAMMPS's whole-run cost on the same scene, as ../shared/peers/run_all.sh runs it (argument: ranks)
@@ -51,7 +57,7 @@ if [ "$what" = rounds ]; then
   for r in $(seq 1 "$k"); do
     for t in 1 2; do
       l=$(lammps_whole "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
-      d=$(engine_whole "$t")
+      d=$(engine_run "$t" | awk '{ split($(NF - 1), f, "="); print f[2] }')
       echo "ROUND $r threads=$t dem=$d lammps=$l ratio=$(awk -v d="$d" -v l="$l" 'BEGIN { printf "%.3f", d / l }') at $(date -u +%H:%M:%S)" |
         tee -a "$work/rounds.txt"
     done
@@ -70,14 +76,7 @@ fi
 if [ "$what" = all ] || [ "$what" = engine ]; then
   : > "$work/engine.txt"
   for t in 1 2; do
-    "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$t" --timing 2>&1 >/dev/null |
-      awk -v t="$t" -v n=10000 '
-        /^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
-        END {
-          A = s[20000] / (n * 20000) * 1e6; B = (s[30000] - s[20000]) / (n * 10000) * 1e6
-          C = (s[60000] - s[30000]) / (n * 30000) * 1e6; W = s[60000] / (n * 60000) * 1e6
-          printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step\n", t, n, A, B, C, W
-        }' | tee -a "$work/engine.txt"
+    engine_run "$t" | tee -a "$work/engine.txt"
   done
 fi
 # ratios of the whole-run costs, engine over each peer on as many ranks as the engine has threads
