@@ -2,7 +2,8 @@
 # Side-by-side timing of the settle scene (../shared/peers/scenes.md, N = 10^4, 60,000 steps of
 # 1 us) with LAMMPS and LIGGGHTS and this engine, in one sitting, from the same initial positions.
 # Prints us per particle-step per segment (A = steps 0-20k, B = 20k-30k, C = 30k-60k) and the
-# whole run, then the ratio of the engine's cost to each peer's on as many ranks as threads.
+# whole run (with its shares by stage: neighbour builds, pairs, particles), then the ratio of the
+# engine's cost to each peer's on as many ranks as threads.
 # Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
 #          benches/peers.sh rounds [K]             (default K = 3)
@@ -26,15 +27,18 @@ fi
 results="$work/results"
 
 # the engine on the settle scene: one RESULT line of us per particle-step by segment and for the
-# whole run (argument: threads)
+# whole run, and the whole run's shares by stage (argument: threads)
 engine_run() {
   "$root/target/release/dem-cli" run "$work/settle-peers.toml" --out "$work/engine" --threads "$1" --timing 2>&1 >/dev/null |
     awk -v t="$1" -v n=10000 '
-      /^TIMING/ { split($2, a, "="); split($3, b, "="); s[a[2]] = b[2] }
+      /^TIMING/ { for (k = 2; k <= NF; k++) { split($k, f, "="); v[f[1]] = f[2] }; s[v["step"]] = v["stepping_s"] }
       END {
         A = s[20000] / (n * 20000) * 1e6; B = (s[30000] - s[20000]) / (n * 10000) * 1e6
         C = (s[60000] - s[30000]) / (n * 30000) * 1e6; W = s[60000] / (n * 60000) * 1e6
-        printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step\n", t, n, A, B, C, W
+        pc = 100 / v["stepping_s"]
+        printf "RESULT code=dem threads=%d scene=settle N=%d A=%.4f B=%.4f C=%.4f whole=%.4f us/particle-step", t, n, A, B, C, W
+        printf " neighbor=%.0f%% pairs=%.0f%% particles=%.0f%% drift+extra=%.0f%% builds=%d\n", v["neighbor_s"] * pc, v["pairs_s"] * pc,
+          v["particles_s"] * pc, (v["drift_s"] + v["extra_s"]) * pc, v["builds"]
       }'
 }
 
@@ -57,7 +61,7 @@ if [ "$what" = rounds ]; then
   for r in $(seq 1 "$k"); do
     for t in 1 2; do
       l=$(lammps_whole "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
-      d=$(engine_run "$t" | awk '{ split($(NF - 1), f, "="); print f[2] }')
+      d=$(engine_run "$t" | awk '{ for (k = 2; k <= NF; k++) if ($k ~ /^whole=/) { split($k, f, "="); print f[2] } }')
       echo "ROUND $r threads=$t dem=$d lammps=$l ratio=$(awk -v d="$d" -v l="$l" 'BEGIN { printf "%.3f", d / l }') at $(date -u +%H:%M:%S)" |
         tee -a "$work/rounds.txt"
     done

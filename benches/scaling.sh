@@ -29,7 +29,7 @@ for spec in "10000 40 25 2000" "100000 125 80 400" "1000000 400 250 120"; do
         --set "particles.0.lattice={ min = [0.0, 0.0, 0.0], max = [$LX, $LY, 0.010], spacing = 1.0e-3, jitter = 0.0 }" \
         --set "wall.2.origin=[$LX, 0.0, 0.0]" --set "wall.4.origin=[0.0, $LY, 0.0]" \
         --set "simulation.duration=$DUR" --set "output.interval=$DUR" 2>&1)
-      s=$(echo "$out" | grep TIMING | tail -1 | sed 's/.*stepping_s=//')
+      s=$(echo "$out" | grep TIMING | tail -1 | sed 's/.*stepping_s=\([0-9.]*\).*/\1/')
       m=$(echo "$out" | grep '^RSS' | awk '{print $2}')
       vals+=("$(python3 -c "print($s*1e6/($N*$STEPS))")")
       rss=$(( m > rss ? m : rss ))

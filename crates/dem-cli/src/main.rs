@@ -62,7 +62,9 @@ enum Command {
         /// No progress bar and no summary.
         #[arg(long)]
         quiet: bool,
-        /// Print a TIMING line (step, cumulative stepping seconds) at every frame, for benchmarks.
+        /// Print a TIMING line at every frame, for benchmarks: the step, the cumulative stepping
+        /// seconds, the same by stage (drift, neighbour builds, pairs, particles, force modules) and
+        /// the neighbour builds so far.
         #[arg(long)]
         timing: bool,
         /// Continue from the newest checkpoint in the output directory (bit-identical to a run
@@ -388,7 +390,18 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
         }
         if at_frame {
             if timing {
-                err!("TIMING step={} stepping_s={:.6}", sim.step_count, stepping.as_secs_f64());
+                let t = &sim.times;
+                err!(
+                    "TIMING step={} stepping_s={:.6} drift_s={:.3} neighbor_s={:.3} pairs_s={:.3} particles_s={:.3} extra_s={:.3} builds={}",
+                    sim.step_count,
+                    stepping.as_secs_f64(),
+                    t.drift,
+                    t.neighbor,
+                    t.pairs,
+                    t.particles,
+                    t.extra,
+                    sim.neighbor_builds()
+                );
             }
             if let Err(e) = write(&mut writer, &mut mcap, &sim, &mut guard) {
                 bar.abandon();
