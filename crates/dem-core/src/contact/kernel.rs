@@ -860,31 +860,36 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     while a0 + kick_width <= xs.len() {
                         // SAFETY: AVX-512 F or AVX2 was detected (`kick_width`); the kicks check
                         // the lengths
-                        let small = unsafe {
-                            let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
+                        let stop = unsafe {
+                            let (end, steps) = (xs.len(), (h, c.dt, c.predict));
+                            let state = (&mut *xs, &mut *vs, &mut *ws, &mut *vps, &mut *wps);
+                            let rates = (&*fs, &*ts, &c.mass[c0..], &c.inertia[c0..]);
                             match (kick_width, drift) {
-                                (8, true) => ss::kick8::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
-                                (8, false) => ss::kick8::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
-                                (_, true) => ss::kick4::<true>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
-                                (_, false) => ss::kick4::<false>(a0, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max),
+                                (8, true) => ss::kick_run::<8, true>(a0, end, state, rates, steps, x_ref, &mut max),
+                                (8, false) => ss::kick_run::<8, false>(a0, end, state, rates, steps, x_ref, &mut max),
+                                (_, true) => ss::kick_run::<4, true>(a0, end, state, rates, steps, x_ref, &mut max),
+                                (_, false) => ss::kick_run::<4, false>(a0, end, state, rates, steps, x_ref, &mut max),
                             }
                         };
-                        if !small {
-                            // a number not finite or near overflow: the scalar notes find which
-                            for a in a0..a0 + kick_width {
-                                ss::note_kicked(
-                                    c0 + a,
-                                    drift,
-                                    (&xs[a], &vs[a], &ws[a], &vps[a]),
-                                    x_ref.map(|r| &r[a]),
-                                    c.domain,
-                                    &mut bad,
-                                    &mut v2,
-                                    &mut d2,
-                                );
-                            }
+                        if stop + kick_width > xs.len() {
+                            a0 = stop;
+                            break;
                         }
-                        a0 += kick_width;
+                        // a number not finite or near overflow in the group at `stop`: the
+                        // scalar notes find which
+                        for a in stop..stop + kick_width {
+                            ss::note_kicked(
+                                c0 + a,
+                                drift,
+                                (&xs[a], &vs[a], &ws[a], &vps[a]),
+                                x_ref.map(|r| &r[a]),
+                                c.domain,
+                                &mut bad,
+                                &mut v2,
+                                &mut d2,
+                            );
+                        }
+                        a0 = stop + kick_width;
                     }
                     let (mv, md) = max.max();
                     (v2, d2) = (v2.max(mv), d2.max(md));

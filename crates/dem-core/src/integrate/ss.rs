@@ -189,6 +189,7 @@ impl Maxima8 {
 /// entries (checked).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
+#[inline]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn kick8<const DRIFT: bool>(
     a: usize,
@@ -271,6 +272,88 @@ pub unsafe fn kick8<const DRIFT: bool>(
     true
 }
 
+/// x, v, w, vp, wp: the state a kick changes.
+pub type KickState<'a> = (&'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3]);
+
+/// [`kick8`] (`WIDTH` 8, AVX-512 F) or [`kick4`] (`WIDTH` 4, AVX2) over the groups `a, a +
+/// WIDTH, ...` that end by `end`, in one call (one call per group cost more than a group's
+/// arithmetic); returns the first group not done: the one whose kick returned false (the caller
+/// notes it one by one and goes on after it), or where fewer than `WIDTH` particles remain.
+///
+/// # Safety
+/// As [`kick8`] or [`kick4`] for the width; `end` is at most every slice's length.
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn kick_run<const WIDTH: usize, const DRIFT: bool>(
+    a: usize,
+    end: usize,
+    (x, v, w, vp, wp): KickState,
+    (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
+    (h, dt, predict): (f64, f64, bool),
+    x_ref: Option<&[V3]>,
+    max: &mut Maxima8,
+) -> usize {
+    // the loops carry their kick's feature, so the kick is inlined into them
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn run8<const DRIFT: bool>(
+        mut a: usize,
+        end: usize,
+        x: &mut [V3],
+        v: &mut [V3],
+        w: &mut [V3],
+        vp: &mut [V3],
+        wp: &mut [V3],
+        f: &[V3],
+        t: &[V3],
+        mass: &[f64],
+        inertia: &[f64],
+        h: f64,
+        dt: f64,
+        predict: bool,
+        x_ref: Option<&[V3]>,
+        max: &mut Maxima8,
+    ) -> usize {
+        while a + 8 <= end && kick8::<DRIFT>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max) {
+            a += 8;
+        }
+        a
+    }
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn run4<const DRIFT: bool>(
+        mut a: usize,
+        end: usize,
+        x: &mut [V3],
+        v: &mut [V3],
+        w: &mut [V3],
+        vp: &mut [V3],
+        wp: &mut [V3],
+        f: &[V3],
+        t: &[V3],
+        mass: &[f64],
+        inertia: &[f64],
+        h: f64,
+        dt: f64,
+        predict: bool,
+        x_ref: Option<&[V3]>,
+        max: &mut Maxima8,
+    ) -> usize {
+        while a + 4 <= end && kick4::<DRIFT>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max) {
+            a += 4;
+        }
+        a
+    }
+    // SAFETY: the caller's promise
+    unsafe {
+        if WIDTH == 8 {
+            run8::<DRIFT>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max)
+        } else {
+            run4::<DRIFT>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max)
+        }
+    }
+}
+
 /// Whether [`kick4`] may run here (AVX2, detected at run time: [`crate::simd::level`]): the
 /// kick of machines without AVX-512.
 pub fn have_kick4() -> bool {
@@ -286,6 +369,7 @@ pub fn have_kick4() -> bool {
 /// (checked).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn kick4<const DRIFT: bool>(
     a: usize,
@@ -375,9 +459,6 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    /// x, v, w, vp, wp: the state a kick changes.
-    type State<'a> = (&'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3]);
-
     /// kick8 (width 8) or kick4 (width 4) on particles `a..a + width`, if the machine runs it.
     #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
@@ -385,7 +466,7 @@ mod tests {
         width: usize,
         drift: bool,
         a: usize,
-        (x, v, w, vp, wp): State,
+        (x, v, w, vp, wp): KickState,
         (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
         (h, dt, predict): (f64, f64, bool),
         x_ref: Option<&[V3]>,
@@ -473,6 +554,64 @@ mod tests {
             }
         }
         true
+    }
+
+    /// kick_run does the groups one call of kick8 or kick4 would, each the same bits, and stops
+    /// at the first group a kick hands on (a NaN in the third of five groups), or where fewer
+    /// than a group's particles remain.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn kick_run_is_the_kicks_group_by_group_and_stops_at_a_blown_up_group() {
+        for width in [8, 4] {
+            let n = 5 * width + 3;
+            let vecs = |s: f64| (0..n).map(|i| V3::new(s * i as f64, -s, 0.5 * s * i as f64)).collect::<Vec<V3>>();
+            let (f, t, mass, inertia) = (vecs(1e-6), vecs(1e-9), vec![1e-6; n], vec![1e-13; n]);
+            let x_ref = vecs(1e-3);
+            let steps = (0.5e-6, 1e-6, true);
+            for blown in [None, Some(2 * width + 1)] {
+                let mut v0 = vecs(0.1);
+                if let Some(b) = blown {
+                    v0[b].x = f64::NAN;
+                }
+                // group by group with kick_w
+                let (mut x1, mut v1, mut w1, mut vp1, mut wp1) = (vecs(1e-3), v0.clone(), vecs(1.0), vecs(0.0), vecs(0.0));
+                let mut max1 = Maxima8::default();
+                let mut stop1 = 0;
+                while stop1 + width <= n {
+                    let state = (&mut x1[..], &mut v1[..], &mut w1[..], &mut vp1[..], &mut wp1[..]);
+                    match kick_w(width, true, stop1, state, (&f, &t, &mass, &inertia), steps, Some(&x_ref), &mut max1) {
+                        None => break,
+                        Some(true) => stop1 += width,
+                        Some(false) => break,
+                    }
+                }
+                if stop1 == 0 && !(if width == 8 { have_kick8() } else { have_kick4() }) {
+                    eprintln!("the kick of width {width} does not run here: nothing to compare");
+                    break;
+                }
+                // in one call
+                let (mut x2, mut v2, mut w2, mut vp2, mut wp2) = (vecs(1e-3), v0.clone(), vecs(1.0), vecs(0.0), vecs(0.0));
+                let mut max2 = Maxima8::default();
+                let state = (&mut x2[..], &mut v2[..], &mut w2[..], &mut vp2[..], &mut wp2[..]);
+                let rates = (&f[..], &t[..], &mass[..], &inertia[..]);
+                // SAFETY: the feature of the width was detected just above
+                let stop2 = unsafe {
+                    if width == 8 {
+                        kick_run::<8, true>(0, n, state, rates, steps, Some(&x_ref), &mut max2)
+                    } else {
+                        kick_run::<4, true>(0, n, state, rates, steps, Some(&x_ref), &mut max2)
+                    }
+                };
+                let want = blown.map_or(5 * width, |b| b / width * width);
+                assert_eq!((stop1, stop2), (want, want), "width {width}, blown {blown:?}");
+                let bits = |a: &[V3]| a.iter().map(|q| q.map(f64::to_bits)).collect::<Vec<_>>();
+                for (a, b) in [(&x1, &x2), (&v1, &v2), (&w1, &w2), (&vp1, &vp2), (&wp1, &wp2)] {
+                    assert_eq!(bits(a), bits(b), "width {width}, blown {blown:?}");
+                }
+                assert_eq!(max1.v2.map(f64::to_bits), max2.v2.map(f64::to_bits));
+                assert_eq!(max1.d2.map(f64::to_bits), max2.d2.map(f64::to_bits));
+            }
+        }
     }
 
     /// kick8's and kick4's notes hand a state that is not finite, or near overflow, to the scalar
