@@ -179,6 +179,31 @@ pub(crate) unsafe fn rows4(p: *const f64, idx: [u32; 4]) -> [__m256d; 3] {
     }
 }
 
+/// The records `p[4 idx[k]..4 idx[k] + 4]` (k = 0..4) of four numbers each, 32-byte aligned,
+/// as four registers of one number each: `[x, y, z, w]` of the four records, by four aligned
+/// loads and a transpose.
+///
+/// # Safety
+/// The machine has AVX2; `p` is 32-byte aligned and every record lies within one allocation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn columns4(p: *const f64, idx: [u32; 4]) -> [__m256d; 4] {
+    // SAFETY: each load reads one aligned record (the caller's promise)
+    unsafe {
+        let row = |k: usize| _mm256_load_pd(p.add(4 * idx[k] as usize));
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1)); // x0 x1 z0 z1 | y0 y1 w0 w1
+        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ]
+    }
+}
+
 /// `p[idx[k]]` for k = 0..4 as one register.
 ///
 /// # Safety
@@ -195,7 +220,7 @@ pub(crate) unsafe fn pick4(p: *const f64, idx: [u32; 4]) -> __m256d {
 mod tests {
     use super::*;
 
-    /// component4, rows4, pick4 and the compress tables against the plain definitions.
+    /// component4, rows4, columns4, pick4 and the compress tables against the plain definitions.
     #[test]
     fn avx2_helpers_sort_and_compress() {
         if !std::is_x86_feature_detected!("avx2") {
@@ -216,6 +241,16 @@ mod tests {
                 let mut got = [0.0; 4];
                 _mm256_storeu_pd(got.as_mut_ptr(), *reg);
                 assert_eq!(got, idx.map(|k| (3 * k as usize + c) as f64), "rows4, component {c}");
+            }
+            // five aligned records of four numbers
+            #[repr(C, align(32))]
+            struct Rec([f64; 4]);
+            let recs: Vec<Rec> = (0..5).map(|k| Rec([0, 1, 2, 3].map(|c| (4 * k + c) as f64))).collect();
+            let cols = columns4(recs.as_ptr() as *const f64, idx);
+            for (c, reg) in cols.iter().enumerate() {
+                let mut got = [0.0; 4];
+                _mm256_storeu_pd(got.as_mut_ptr(), *reg);
+                assert_eq!(got, idx.map(|k| (4 * k as usize + c) as f64), "columns4, number {c}");
             }
             let mut got = [0.0; 4];
             _mm256_storeu_pd(got.as_mut_ptr(), pick4(nums.as_ptr(), idx));

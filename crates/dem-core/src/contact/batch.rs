@@ -30,6 +30,13 @@ use crate::state::V3;
 /// Lanes per batch: 64 pairs of 33 numbers fill about 17 KiB, within L1.
 pub(super) const LANES: usize = 64;
 
+/// A particle's position and reach radius ([`super::kernel`]'s `reach_radii`) in one aligned
+/// record of 32 bytes, `[x, y, z, reach]`: the gather's reach test reads one record (one load,
+/// within one cache line) per particle instead of a position and a radius from two arrays.
+#[repr(C, align(32))]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Reach(pub [f64; 4]);
+
 /// Inputs and results of one batch, a quantity per array.
 pub(super) struct Batch {
     /// Lanes filled.
@@ -154,34 +161,27 @@ fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, co
 
 /// The gather of eight consecutive entries at once (an open box, no inert particles): the
 /// scalar gather's reach test for each (d = x_i - x_j, its square as `norm_squared` sums it,
-/// below the square of the sum of the two particles' `reach` radii), and the entries within
+/// below the square of the sum of the two particles' reach radii, both from the records `xr`),
+/// and the entries within
 /// reach appended, in entry order, as lanes (`kk` from `kk0`, i, j, d, r^2). `nbr` and `owner`
 /// hold the eight entries' j and i. With `springs`, the eight entries' tangential springs
 /// (their history, when it is the spring alone), the kept lanes' are appended to `b.s` likewise
-/// and all eight cleared. Returns false, appending nothing, if an index lies outside `pos` (or
-/// `pos` holds more than 2^31 / 3 particles); needs room for eight more lanes.
+/// and all eight cleared. Returns false, appending nothing, if an index lies outside `xr` (or
+/// `xr` holds more than 2^31 / 4 particles); needs room for eight more lanes.
 ///
 /// # Safety
 /// The machine has AVX-512 F and VL ([`gather_width`] 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-pub(super) unsafe fn gather8(
-    pos: &[V3],
-    reach: &[f64],
-    nbr: &[u32; 8],
-    owner: &[u32; 8],
-    kk0: u32,
-    springs: Option<&mut [f64; 24]>,
-    b: &mut Batch,
-) -> bool {
+pub(super) unsafe fn gather8(xr: &[Reach], nbr: &[u32; 8], owner: &[u32; 8], kk0: u32, springs: Option<&mut [f64; 24]>, b: &mut Batch) -> bool {
     use std::arch::x86_64::*;
-    let n = pos.len().min(reach.len());
+    let n = xr.len();
     assert!(b.len + 8 <= LANES);
-    if n > (i32::MAX / 3) as usize {
-        return false; // three times an index would not fit the gathers' 32-bit offsets
+    if n > (i32::MAX / 4) as usize {
+        return false; // four times an index would not fit the gathers' 32-bit offsets
     }
-    // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
-    // `reach` (every index is checked below n) and the batch (eight lanes of room, asserted).
+    // SAFETY (every block below): the loads and stores stay within `nbr`, `owner` and `xr`
+    // (every index is checked below n) and the batch (eight lanes of room, asserted).
     unsafe {
         let vj = _mm256_loadu_si256(nbr.as_ptr() as *const __m256i);
         let vi = _mm256_loadu_si256(owner.as_ptr() as *const __m256i);
@@ -189,14 +189,13 @@ pub(super) unsafe fn gather8(
         if (_mm256_cmpge_epu32_mask(vj, nn) | _mm256_cmpge_epu32_mask(vi, nn)) != 0 {
             return false;
         }
-        let (j3, i3) = (_mm256_add_epi32(vj, _mm256_add_epi32(vj, vj)), _mm256_add_epi32(vi, _mm256_add_epi32(vi, vi)));
-        let p = pos.as_ptr() as *const f64;
-        let dx = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i3, p), _mm512_i32gather_pd::<8>(j3, p));
-        let dy = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i3, p.add(1)), _mm512_i32gather_pd::<8>(j3, p.add(1)));
-        let dz = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i3, p.add(2)), _mm512_i32gather_pd::<8>(j3, p.add(2)));
+        let (j4, i4) = (_mm256_slli_epi32::<2>(vj), _mm256_slli_epi32::<2>(vi));
+        let p = xr.as_ptr() as *const f64;
+        let dx = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i4, p), _mm512_i32gather_pd::<8>(j4, p));
+        let dy = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i4, p.add(1)), _mm512_i32gather_pd::<8>(j4, p.add(1)));
+        let dz = _mm512_sub_pd(_mm512_i32gather_pd::<8>(i4, p.add(2)), _mm512_i32gather_pd::<8>(j4, p.add(2)));
         let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
-        let r = reach.as_ptr();
-        let rs = _mm512_add_pd(_mm512_i32gather_pd::<8>(vi, r), _mm512_i32gather_pd::<8>(vj, r));
+        let rs = _mm512_add_pd(_mm512_i32gather_pd::<8>(i4, p.add(3)), _mm512_i32gather_pd::<8>(j4, p.add(3)));
         let keep = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(rs, rs));
         let l = b.len;
         let kk = _mm256_add_epi32(_mm256_set1_epi32(kk0 as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
@@ -326,11 +325,12 @@ pub(super) fn gather_width() -> usize {
 }
 
 /// [`gather8`] for four consecutive entries, under AVX2 (machines without AVX-512): the same
-/// reach test, on positions read by row loads and transposes ([`crate::simd::rows4`]), the kept
+/// reach test, on positions and reach radii read from the [`Reach`] records by one aligned load
+/// each and a transpose ([`crate::simd::columns4`]), the kept
 /// entries moved to the front of each register by a permutation
 /// ([`crate::simd::compress4_pd`]) and stored whole (the lanes after `b.len` are don't-cares, as
 /// in the entry-by-entry gather). With `springs`, the four entries' tangential springs likewise,
-/// and all four cleared. Returns false, appending nothing, if an index lies outside `pos`; needs
+/// and all four cleared. Returns false, appending nothing, if an index lies outside `xr`; needs
 /// room for four more lanes.
 ///
 /// # Safety
@@ -338,33 +338,25 @@ pub(super) fn gather_width() -> usize {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub(super) unsafe fn gather4(
-    pos: &[V3],
-    reach: &[f64],
-    nbr: &[u32; 4],
-    owner: &[u32; 4],
-    kk0: u32,
-    springs: Option<&mut [f64; 12]>,
-    b: &mut Batch,
-) -> bool {
-    use crate::simd::{compress4_epi32, compress4_pd, pick4, rows4};
+pub(super) unsafe fn gather4(xr: &[Reach], nbr: &[u32; 4], owner: &[u32; 4], kk0: u32, springs: Option<&mut [f64; 12]>, b: &mut Batch) -> bool {
+    use crate::simd::{columns4, compress4_epi32, compress4_pd};
     use std::arch::x86_64::*;
-    let n = pos.len().min(reach.len());
+    let n = xr.len();
     assert!(b.len + 4 <= LANES);
     if nbr.iter().chain(owner).any(|&k| k as usize >= n) {
         return false;
     }
-    // SAFETY (every block below): the loads and stores stay within `nbr`, `owner`, `pos` and
-    // `reach` (every index is checked below n) and the batch (four lanes of room, asserted).
+    // SAFETY (every block below): the loads and stores stay within `nbr`, `owner` and `xr`
+    // (every index is checked below n; its records are 32-byte aligned) and the batch (four
+    // lanes of room, asserted).
     unsafe {
         let vj = _mm_loadu_si128(nbr.as_ptr() as *const __m128i);
         let vi = _mm_loadu_si128(owner.as_ptr() as *const __m128i);
-        let p = pos.as_ptr() as *const f64;
-        let (xi, xj) = (rows4(p, *owner), rows4(p, *nbr));
+        let p = xr.as_ptr() as *const f64;
+        let (xi, xj) = (columns4(p, *owner), columns4(p, *nbr));
         let (dx, dy, dz) = (_mm256_sub_pd(xi[0], xj[0]), _mm256_sub_pd(xi[1], xj[1]), _mm256_sub_pd(xi[2], xj[2]));
         let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-        let r = reach.as_ptr();
-        let rs = _mm256_add_pd(pick4(r, *owner), pick4(r, *nbr));
+        let rs = _mm256_add_pd(xi[3], xj[3]);
         let keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs)));
         let l = b.len;
         let kk = _mm_add_epi32(_mm_set1_epi32(kk0 as i32), _mm_setr_epi32(0, 1, 2, 3));

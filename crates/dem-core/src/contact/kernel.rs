@@ -1,6 +1,6 @@
 //! The contact kernel: every pair and wall contact of one step, monomorphised per law combination.
 
-use super::batch::{self, Batch, LANES};
+use super::batch::{self, Batch, Reach, LANES};
 use super::laws::*;
 use crate::diag::StageTimes;
 use crate::domain::Domain;
@@ -283,8 +283,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
-    /// The batched pass's reach radii ([`reach_radii`]).
-    reach: Vec<f64>,
+    /// The batched pass's positions and reach radii ([`reach_radii`]).
+    reach: Vec<Reach>,
 }
 
 /// One particle as a wall contact sees it.
@@ -458,7 +458,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         e: &mut usize,
         e1: usize,
         base: usize,
-        reach: &[f64],
+        reach: &[Reach],
     ) {
         let nl = ctx.nl;
         // a history that is the tangential spring alone (three numbers at its start) is read and
@@ -478,10 +478,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             let gathered = unsafe {
                 if WIDTH == 8 {
                     let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
-                    batch::gather8(ctx.pos, reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 24])), b)
+                    batch::gather8(reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 24])), b)
                 } else {
                     let (Ok(nbr), Ok(owner)) = (nbr.try_into(), owner.try_into()) else { break };
-                    batch::gather4(ctx.pos, reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 12])), b)
+                    batch::gather4(reach, nbr, owner, k0 as u32, springs.map(|p| &mut *(p as *mut [f64; 12])), b)
                 }
             };
             if !gathered {
@@ -520,7 +520,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         t: &mut [bool],
         af: &mut [V3],
         at: &mut [V3],
-        reach: &[f64],
+        reach: &[Reach],
     ) -> Option<(u32, u32)> {
         let nl = ctx.nl;
         let c0 = c * CHUNK;
@@ -553,7 +553,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             // and the scatter writes it back for a pair in contact.
             let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
             let r2 = d.norm_squared();
-            let reach = reach[i] + reach[j];
+            let reach = reach[i].0[3] + reach[j].0[3];
             let mut keep = r2 < reach * reach;
             if INERT {
                 keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
@@ -1126,20 +1126,20 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 /// 1e-12 r for any spin short of a thousand radians a step). Per particle, rather than with the
 /// fastest particle's speed for all: in a settling pile most pairs within that wider reach are
 /// not in contact.
-fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
+fn reach_radii(ctx: &ForceCtx, out: &mut Vec<Reach>) {
     let h = 0.5 * ctx.dt;
-    out.resize(ctx.radius.len(), 0.0);
+    out.resize(ctx.radius.len(), Reach::default());
     let tasks: Vec<_> = out.chunks_mut(FINISH_TASK).enumerate().collect();
     ctx.team.map(tasks, |(c, out)| {
         let c0 = c * FINISH_TASK;
         let c1 = c0 + out.len();
-        let (r, v) = (&ctx.radius[c0..c1], &ctx.vel[c0..c1]);
+        let (r, x, v) = (&ctx.radius[c0..c1], &ctx.pos[c0..c1], &ctx.vel[c0..c1]);
         #[cfg(target_arch = "x86_64")]
         if crate::simd::level() != crate::simd::Level::Off {
             // SAFETY: the machine has AVX2 (every level above Off does)
-            return unsafe { reach_block_avx2(out, r, v, h) };
+            return unsafe { reach_block_avx2(out, r, x, v, h) };
         }
-        reach_block(out, r, v, h)
+        reach_block(out, r, x, v, h)
     });
 }
 
@@ -1149,18 +1149,19 @@ fn reach_radii(ctx: &ForceCtx, out: &mut Vec<f64>) {
 /// The machine has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn reach_block_avx2(out: &mut [f64], radius: &[f64], vel: &[V3], h: f64) {
-    reach_block(out, radius, vel, h)
+unsafe fn reach_block_avx2(out: &mut [Reach], radius: &[f64], pos: &[V3], vel: &[V3], h: f64) {
+    reach_block(out, radius, pos, vel, h)
 }
 
-/// [`reach_radii`] for one task's particles, `h` half the step.
+/// [`reach_radii`] for one task's particles, `h` half the step: each particle's position and
+/// reach radius.
 #[inline(always)]
-fn reach_block(out: &mut [f64], radius: &[f64], vel: &[V3], h: f64) {
+fn reach_block(out: &mut [Reach], radius: &[f64], pos: &[V3], vel: &[V3], h: f64) {
     const MARGIN: f64 = 1.0 + 1e-12;
-    for ((o, &r), v) in out.iter_mut().zip(radius).zip(vel) {
+    for (((o, &r), x), v) in out.iter_mut().zip(radius).zip(pos).zip(vel) {
         // |v| at most its components' absolute sum (no square root)
         let speed = (v.x.abs() + v.y.abs()) + v.z.abs();
-        *o = r * MARGIN + h * speed * MARGIN;
+        *o = Reach([x.x, x.y, x.z, r * MARGIN + h * speed * MARGIN]);
     }
 }
 
