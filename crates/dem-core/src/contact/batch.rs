@@ -37,6 +37,13 @@ pub(super) const LANES: usize = 64;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(super) struct Reach(pub [f64; 4]);
 
+impl Reach {
+    /// The reach radius, m.
+    pub fn radius(&self) -> f64 {
+        self.0[3]
+    }
+}
+
 /// Inputs and results of one batch, a quantity per array.
 pub(super) struct Batch {
     /// Lanes filled.

@@ -553,7 +553,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             // and the scatter writes it back for a pair in contact.
             let d = ctx.domain.delta(&ctx.pos[i], &ctx.pos[j]);
             let r2 = d.norm_squared();
-            let reach = reach[i].0[3] + reach[j].0[3];
+            let reach = reach[i].radius() + reach[j].radius();
             let mut keep = r2 < reach * reach;
             if INERT {
                 keep &= !ctx.inert.is_some_and(|r| r[i] | r[j]);
@@ -1125,7 +1125,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
 /// radius's also covers the spin's rounding along the normal (a few 1e-16 of |w| r dt, below
 /// 1e-12 r for any spin short of a thousand radians a step). Per particle, rather than with the
 /// fastest particle's speed for all: in a settling pile most pairs within that wider reach are
-/// not in contact.
+/// not in contact. Written with each particle's position, as the record the gather reads
+/// ([`Reach`]).
 fn reach_radii(ctx: &ForceCtx, out: &mut Vec<Reach>) {
     let h = 0.5 * ctx.dt;
     out.resize(ctx.radius.len(), Reach::default());
