@@ -861,14 +861,21 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         // SAFETY: AVX-512 F or AVX2 was detected (`kick_width`); the kicks check
                         // the lengths
                         let stop = unsafe {
-                            let (end, steps) = (xs.len(), (h, c.dt, c.predict));
-                            let state = (&mut *xs, &mut *vs, &mut *ws, &mut *vps, &mut *wps);
-                            let rates = (&*fs, &*ts, &c.mass[c0..], &c.inertia[c0..]);
+                            let end = xs.len();
+                            let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
                             match (kick_width, drift) {
-                                (8, true) => ss::kick_run::<8, true>(a0, end, state, rates, steps, x_ref, &mut max),
-                                (8, false) => ss::kick_run::<8, false>(a0, end, state, rates, steps, x_ref, &mut max),
-                                (_, true) => ss::kick_run::<4, true>(a0, end, state, rates, steps, x_ref, &mut max),
-                                (_, false) => ss::kick_run::<4, false>(a0, end, state, rates, steps, x_ref, &mut max),
+                                (8, true) => {
+                                    ss::kick8::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                }
+                                (8, false) => {
+                                    ss::kick8::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                }
+                                (_, true) => {
+                                    ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                }
+                                (_, false) => {
+                                    ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                }
                             }
                         };
                         if stop + kick_width > xs.len() {

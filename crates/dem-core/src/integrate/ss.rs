@@ -170,8 +170,9 @@ impl Maxima8 {
     }
 }
 
-/// The particle pass's integrator work for the eight particles `a..a + 8` of its slices, in
-/// vectors: the closing half kick v += F (h/m), w += T (h/I) (h = dt/2) and, with `DRIFT`, the
+/// The particle pass's integrator work for the groups of eight particles `a..a + 8`,
+/// `a + 8..a + 16`, ... that end by `end`, in vectors (one call for a task's particles, the
+/// slices' lengths checked once): the closing half kick v += F (h/m), w += T (h/I) (h = dt/2) and, with `DRIFT`, the
 /// next step's opening half kick, drift and dashpot velocities as in [`open_step`]. Eight
 /// particles' vectors are 24 consecutive numbers, three registers; each particle's h/m is
 /// spread over its three lanes by a permutation. Every operation is the scalar code's, in its
@@ -180,19 +181,22 @@ impl Maxima8 {
 ///
 /// Then what [`note_kicked`] notes: with `DRIFT`, the squared dashpot speeds and displacements
 /// from `x_ref` (infinite without it) into `max`, by the same sums once the components are
-/// sorted into registers of x, y and z. Returns false if, for some component, |v| + |w| + |x|
-/// is 3e307 or more or not finite: the caller then calls [`note_kicked`] for the eight (below
-/// that bound no sum of the nine numbers can overflow, so each particle's is finite).
+/// sorted into registers of x, y and z. Returns the first group not done: where fewer than
+/// eight particles remain, or a group in which, for some component, |v| + |w| + |x| is 3e307
+/// or more or not finite (kicked, not noted: the caller then calls [`note_kicked`] for its
+/// eight and goes on after it; below that bound no sum of the nine numbers can overflow, so
+/// each particle's is finite).
 ///
 /// # Safety
-/// The machine must have AVX-512 F ([`have_kick8`]). Every slice must hold at least `a + 8`
+/// The machine must have AVX-512 F ([`have_kick8`]). Every slice must hold at least `end`
 /// entries (checked).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn kick8<const DRIFT: bool>(
-    a: usize,
+    mut a: usize,
+    end: usize,
     x: &mut [V3],
     v: &mut [V3],
     w: &mut [V3],
@@ -207,151 +211,72 @@ pub unsafe fn kick8<const DRIFT: bool>(
     predict: bool,
     x_ref: Option<&[V3]>,
     max: &mut Maxima8,
-) -> bool {
+) -> usize {
     use std::arch::x86_64::*;
-    let n = a + 8;
+    let n = end;
     assert!(x.len() >= n && v.len() >= n && w.len() >= n && vp.len() >= n && wp.len() >= n);
     assert!(f.len() >= n && t.len() >= n && mass.len() >= n && inertia.len() >= n);
     assert!(x_ref.is_none_or(|r| r.len() >= n));
     // lane k of register r holds component (8 r + k) mod 3 of particle (8 r + k) / 3
     static SPREAD: [[i64; 8]; 3] = [[0, 0, 0, 1, 1, 1, 2, 2], [2, 3, 3, 3, 4, 4, 4, 5], [5, 5, 6, 6, 6, 7, 7, 7]];
-    let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
-    let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
-    let hv = _mm512_set1_pd(h);
-    let hm = _mm512_div_pd(hv, _mm512_loadu_pd(mass.as_ptr().add(a)));
-    let hi = _mm512_div_pd(hv, _mm512_loadu_pd(inertia.as_ptr().add(a)));
-    let dtv = _mm512_set1_pd(dt);
-    let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
-    let (pf, pt) = (ptr(f), ptr(t));
-    // whether every lane's |v| + |w| + |x| is below 3e307, and each register's squared dashpot
-    // velocity and displacement components
-    let mut small: __mmask8 = 0xff;
-    let (mut sv, mut sd) = ([_mm512_setzero_pd(); 3], [_mm512_setzero_pd(); 3]);
-    for (r, spread) in SPREAD.iter().enumerate() {
-        let o = 8 * r;
-        let idx = _mm512_loadu_si512(spread.as_ptr() as *const _);
-        let dv = _mm512_mul_pd(_mm512_loadu_pd(pf.add(o)), _mm512_permutexvar_pd(idx, hm));
-        let dw = _mm512_mul_pd(_mm512_loadu_pd(pt.add(o)), _mm512_permutexvar_pd(idx, hi));
-        let mut vv = _mm512_add_pd(_mm512_loadu_pd(pv.add(o)), dv);
-        let mut ww = _mm512_add_pd(_mm512_loadu_pd(pw.add(o)), dw);
-        let xx;
-        if DRIFT {
-            vv = _mm512_add_pd(vv, dv);
-            ww = _mm512_add_pd(ww, dw);
-            xx = _mm512_add_pd(_mm512_loadu_pd(px.add(o)), _mm512_mul_pd(vv, dtv));
-            _mm512_storeu_pd(px.add(o), xx);
-            let (vpp, wpp) = if predict { (_mm512_add_pd(vv, dv), _mm512_add_pd(ww, dw)) } else { (vv, ww) };
-            _mm512_storeu_pd(pvp.add(o), vpp);
-            _mm512_storeu_pd(pwp.add(o), wpp);
-            sv[r] = _mm512_mul_pd(vpp, vpp);
-            if let Some(xr) = x_ref {
-                let d = _mm512_sub_pd(xx, _mm512_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
-                sd[r] = _mm512_mul_pd(d, d);
+    while a + 8 <= end {
+        let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
+        let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
+        let hv = _mm512_set1_pd(h);
+        let hm = _mm512_div_pd(hv, _mm512_loadu_pd(mass.as_ptr().add(a)));
+        let hi = _mm512_div_pd(hv, _mm512_loadu_pd(inertia.as_ptr().add(a)));
+        let dtv = _mm512_set1_pd(dt);
+        let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
+        let (pf, pt) = (ptr(f), ptr(t));
+        // whether every lane's |v| + |w| + |x| is below 3e307, and each register's squared dashpot
+        // velocity and displacement components
+        let mut small: __mmask8 = 0xff;
+        let (mut sv, mut sd) = ([_mm512_setzero_pd(); 3], [_mm512_setzero_pd(); 3]);
+        for (r, spread) in SPREAD.iter().enumerate() {
+            let o = 8 * r;
+            let idx = _mm512_loadu_si512(spread.as_ptr() as *const _);
+            let dv = _mm512_mul_pd(_mm512_loadu_pd(pf.add(o)), _mm512_permutexvar_pd(idx, hm));
+            let dw = _mm512_mul_pd(_mm512_loadu_pd(pt.add(o)), _mm512_permutexvar_pd(idx, hi));
+            let mut vv = _mm512_add_pd(_mm512_loadu_pd(pv.add(o)), dv);
+            let mut ww = _mm512_add_pd(_mm512_loadu_pd(pw.add(o)), dw);
+            let xx;
+            if DRIFT {
+                vv = _mm512_add_pd(vv, dv);
+                ww = _mm512_add_pd(ww, dw);
+                xx = _mm512_add_pd(_mm512_loadu_pd(px.add(o)), _mm512_mul_pd(vv, dtv));
+                _mm512_storeu_pd(px.add(o), xx);
+                let (vpp, wpp) = if predict { (_mm512_add_pd(vv, dv), _mm512_add_pd(ww, dw)) } else { (vv, ww) };
+                _mm512_storeu_pd(pvp.add(o), vpp);
+                _mm512_storeu_pd(pwp.add(o), wpp);
+                sv[r] = _mm512_mul_pd(vpp, vpp);
+                if let Some(xr) = x_ref {
+                    let d = _mm512_sub_pd(xx, _mm512_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
+                    sd[r] = _mm512_mul_pd(d, d);
+                }
+            } else {
+                xx = _mm512_loadu_pd(px.add(o));
             }
-        } else {
-            xx = _mm512_loadu_pd(px.add(o));
+            _mm512_storeu_pd(pv.add(o), vv);
+            _mm512_storeu_pd(pw.add(o), ww);
+            // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
+            let size = _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(vv), _mm512_abs_pd(ww)), _mm512_abs_pd(xx));
+            small &= _mm512_cmp_pd_mask::<_CMP_LT_OQ>(size, _mm512_set1_pd(3e307));
         }
-        _mm512_storeu_pd(pv.add(o), vv);
-        _mm512_storeu_pd(pw.add(o), ww);
-        // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
-        let size = _mm512_add_pd(_mm512_add_pd(_mm512_abs_pd(vv), _mm512_abs_pd(ww)), _mm512_abs_pd(xx));
-        small &= _mm512_cmp_pd_mask::<_CMP_LT_OQ>(size, _mm512_set1_pd(3e307));
-    }
-    if small != 0xff {
-        return false;
-    }
-    if DRIFT {
-        // norm_squared's sums, (x^2 + y^2) + z^2, once the components are sorted into registers
-        use crate::simd::component;
-        let norm2 = |s: &[__m512d; 3]| _mm512_add_pd(_mm512_add_pd(component(s, 0), component(s, 1)), component(s, 2));
-        let v2 = _mm512_max_pd(norm2(&sv), _mm512_loadu_pd(max.v2.as_ptr()));
-        _mm512_storeu_pd(max.v2.as_mut_ptr(), v2);
-        let d2 = if x_ref.is_some() { _mm512_max_pd(norm2(&sd), _mm512_loadu_pd(max.d2.as_ptr())) } else { _mm512_set1_pd(f64::INFINITY) };
-        _mm512_storeu_pd(max.d2.as_mut_ptr(), d2);
-    }
-    true
-}
-
-/// x, v, w, vp, wp: the state a kick changes.
-pub type KickState<'a> = (&'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3]);
-
-/// [`kick8`] (`WIDTH` 8, AVX-512 F) or [`kick4`] (`WIDTH` 4, AVX2) over the groups `a, a +
-/// WIDTH, ...` that end by `end`, in one call (one call per group cost more than a group's
-/// arithmetic); returns the first group not done: the one whose kick returned false (the caller
-/// notes it one by one and goes on after it), or where fewer than `WIDTH` particles remain.
-///
-/// # Safety
-/// As [`kick8`] or [`kick4`] for the width; `end` is at most every slice's length.
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn kick_run<const WIDTH: usize, const DRIFT: bool>(
-    a: usize,
-    end: usize,
-    (x, v, w, vp, wp): KickState,
-    (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
-    (h, dt, predict): (f64, f64, bool),
-    x_ref: Option<&[V3]>,
-    max: &mut Maxima8,
-) -> usize {
-    // the loops carry their kick's feature, so the kick is inlined into them
-    #[target_feature(enable = "avx512f")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn run8<const DRIFT: bool>(
-        mut a: usize,
-        end: usize,
-        x: &mut [V3],
-        v: &mut [V3],
-        w: &mut [V3],
-        vp: &mut [V3],
-        wp: &mut [V3],
-        f: &[V3],
-        t: &[V3],
-        mass: &[f64],
-        inertia: &[f64],
-        h: f64,
-        dt: f64,
-        predict: bool,
-        x_ref: Option<&[V3]>,
-        max: &mut Maxima8,
-    ) -> usize {
-        while a + 8 <= end && kick8::<DRIFT>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max) {
-            a += 8;
+        if small != 0xff {
+            return a;
         }
-        a
-    }
-    #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn run4<const DRIFT: bool>(
-        mut a: usize,
-        end: usize,
-        x: &mut [V3],
-        v: &mut [V3],
-        w: &mut [V3],
-        vp: &mut [V3],
-        wp: &mut [V3],
-        f: &[V3],
-        t: &[V3],
-        mass: &[f64],
-        inertia: &[f64],
-        h: f64,
-        dt: f64,
-        predict: bool,
-        x_ref: Option<&[V3]>,
-        max: &mut Maxima8,
-    ) -> usize {
-        while a + 4 <= end && kick4::<DRIFT>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max) {
-            a += 4;
+        if DRIFT {
+            // norm_squared's sums, (x^2 + y^2) + z^2, once the components are sorted into registers
+            use crate::simd::component;
+            let norm2 = |s: &[__m512d; 3]| _mm512_add_pd(_mm512_add_pd(component(s, 0), component(s, 1)), component(s, 2));
+            let v2 = _mm512_max_pd(norm2(&sv), _mm512_loadu_pd(max.v2.as_ptr()));
+            _mm512_storeu_pd(max.v2.as_mut_ptr(), v2);
+            let d2 = if x_ref.is_some() { _mm512_max_pd(norm2(&sd), _mm512_loadu_pd(max.d2.as_ptr())) } else { _mm512_set1_pd(f64::INFINITY) };
+            _mm512_storeu_pd(max.d2.as_mut_ptr(), d2);
         }
-        a
+        a += 8;
     }
-    // SAFETY: the caller's promise
-    unsafe {
-        if WIDTH == 8 {
-            run8::<DRIFT>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max)
-        } else {
-            run4::<DRIFT>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max)
-        }
-    }
+    a
 }
 
 /// Whether [`kick4`] may run here (AVX2, detected at run time: [`crate::simd::level`]): the
@@ -360,19 +285,20 @@ pub fn have_kick4() -> bool {
     crate::simd::level() >= crate::simd::Level::Avx2
 }
 
-/// [`kick8`] for the four particles `a..a + 4`, under AVX2: four particles' vectors are 12
+/// [`kick8`] in groups of four particles, under AVX2: four particles' vectors are 12
 /// numbers, three registers of four; the same operations in the same order, so bit-identical to
 /// the scalar code as well. The notes go to lanes 0..4 of `max`.
 ///
 /// # Safety
-/// The machine must have AVX2 ([`have_kick4`]). Every slice must hold at least `a + 4` entries
+/// The machine must have AVX2 ([`have_kick4`]). Every slice must hold at least `end` entries
 /// (checked).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn kick4<const DRIFT: bool>(
-    a: usize,
+    mut a: usize,
+    end: usize,
     x: &mut [V3],
     v: &mut [V3],
     w: &mut [V3],
@@ -387,10 +313,10 @@ pub unsafe fn kick4<const DRIFT: bool>(
     predict: bool,
     x_ref: Option<&[V3]>,
     max: &mut Maxima8,
-) -> bool {
+) -> usize {
     use crate::simd::component4;
     use std::arch::x86_64::*;
-    let n = a + 4;
+    let n = end;
     assert!(x.len() >= n && v.len() >= n && w.len() >= n && vp.len() >= n && wp.len() >= n);
     assert!(f.len() >= n && t.len() >= n && mass.len() >= n && inertia.len() >= n);
     assert!(x_ref.is_none_or(|r| r.len() >= n));
@@ -401,57 +327,60 @@ pub unsafe fn kick4<const DRIFT: bool>(
         1 => _mm256_permute4x64_pd::<0b10_10_01_01>(q),
         _ => _mm256_permute4x64_pd::<0b11_11_11_10>(q),
     };
-    let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
-    let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
-    let hv = _mm256_set1_pd(h);
-    let hm = _mm256_div_pd(hv, _mm256_loadu_pd(mass.as_ptr().add(a)));
-    let hi = _mm256_div_pd(hv, _mm256_loadu_pd(inertia.as_ptr().add(a)));
-    let dtv = _mm256_set1_pd(dt);
-    let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
-    let (pf, pt) = (ptr(f), ptr(t));
-    let abs = |q: __m256d| _mm256_andnot_pd(_mm256_set1_pd(-0.0), q);
-    let mut small = 0xf;
-    let (mut sv, mut sd) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
-    for r in 0..3 {
-        let o = 4 * r;
-        let dv = _mm256_mul_pd(_mm256_loadu_pd(pf.add(o)), spread(r, hm));
-        let dw = _mm256_mul_pd(_mm256_loadu_pd(pt.add(o)), spread(r, hi));
-        let mut vv = _mm256_add_pd(_mm256_loadu_pd(pv.add(o)), dv);
-        let mut ww = _mm256_add_pd(_mm256_loadu_pd(pw.add(o)), dw);
-        let xx;
-        if DRIFT {
-            vv = _mm256_add_pd(vv, dv);
-            ww = _mm256_add_pd(ww, dw);
-            xx = _mm256_add_pd(_mm256_loadu_pd(px.add(o)), _mm256_mul_pd(vv, dtv));
-            _mm256_storeu_pd(px.add(o), xx);
-            let (vpp, wpp) = if predict { (_mm256_add_pd(vv, dv), _mm256_add_pd(ww, dw)) } else { (vv, ww) };
-            _mm256_storeu_pd(pvp.add(o), vpp);
-            _mm256_storeu_pd(pwp.add(o), wpp);
-            sv[r] = _mm256_mul_pd(vpp, vpp);
-            if let Some(xr) = x_ref {
-                let d = _mm256_sub_pd(xx, _mm256_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
-                sd[r] = _mm256_mul_pd(d, d);
+    while a + 4 <= end {
+        let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
+        let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
+        let hv = _mm256_set1_pd(h);
+        let hm = _mm256_div_pd(hv, _mm256_loadu_pd(mass.as_ptr().add(a)));
+        let hi = _mm256_div_pd(hv, _mm256_loadu_pd(inertia.as_ptr().add(a)));
+        let dtv = _mm256_set1_pd(dt);
+        let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
+        let (pf, pt) = (ptr(f), ptr(t));
+        let abs = |q: __m256d| _mm256_andnot_pd(_mm256_set1_pd(-0.0), q);
+        let mut small = 0xf;
+        let (mut sv, mut sd) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
+        for r in 0..3 {
+            let o = 4 * r;
+            let dv = _mm256_mul_pd(_mm256_loadu_pd(pf.add(o)), spread(r, hm));
+            let dw = _mm256_mul_pd(_mm256_loadu_pd(pt.add(o)), spread(r, hi));
+            let mut vv = _mm256_add_pd(_mm256_loadu_pd(pv.add(o)), dv);
+            let mut ww = _mm256_add_pd(_mm256_loadu_pd(pw.add(o)), dw);
+            let xx;
+            if DRIFT {
+                vv = _mm256_add_pd(vv, dv);
+                ww = _mm256_add_pd(ww, dw);
+                xx = _mm256_add_pd(_mm256_loadu_pd(px.add(o)), _mm256_mul_pd(vv, dtv));
+                _mm256_storeu_pd(px.add(o), xx);
+                let (vpp, wpp) = if predict { (_mm256_add_pd(vv, dv), _mm256_add_pd(ww, dw)) } else { (vv, ww) };
+                _mm256_storeu_pd(pvp.add(o), vpp);
+                _mm256_storeu_pd(pwp.add(o), wpp);
+                sv[r] = _mm256_mul_pd(vpp, vpp);
+                if let Some(xr) = x_ref {
+                    let d = _mm256_sub_pd(xx, _mm256_loadu_pd((xr.as_ptr().add(a) as *const f64).add(o)));
+                    sd[r] = _mm256_mul_pd(d, d);
+                }
+            } else {
+                xx = _mm256_loadu_pd(px.add(o));
             }
-        } else {
-            xx = _mm256_loadu_pd(px.add(o));
+            _mm256_storeu_pd(pv.add(o), vv);
+            _mm256_storeu_pd(pw.add(o), ww);
+            // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
+            let size = _mm256_add_pd(_mm256_add_pd(abs(vv), abs(ww)), abs(xx));
+            small &= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(size, _mm256_set1_pd(3e307)));
         }
-        _mm256_storeu_pd(pv.add(o), vv);
-        _mm256_storeu_pd(pw.add(o), ww);
-        // false in a lane holding a NaN (the comparison is ordered), infinity or a large number
-        let size = _mm256_add_pd(_mm256_add_pd(abs(vv), abs(ww)), abs(xx));
-        small &= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(size, _mm256_set1_pd(3e307)));
+        if small != 0xf {
+            return a;
+        }
+        if DRIFT {
+            let norm2 = |s: &[__m256d; 3]| _mm256_add_pd(_mm256_add_pd(component4(s, 0), component4(s, 1)), component4(s, 2));
+            let v2 = _mm256_max_pd(norm2(&sv), _mm256_loadu_pd(max.v2.as_ptr()));
+            _mm256_storeu_pd(max.v2.as_mut_ptr(), v2);
+            let d2 = if x_ref.is_some() { _mm256_max_pd(norm2(&sd), _mm256_loadu_pd(max.d2.as_ptr())) } else { _mm256_set1_pd(f64::INFINITY) };
+            _mm256_storeu_pd(max.d2.as_mut_ptr(), d2);
+        }
+        a += 4;
     }
-    if small != 0xf {
-        return false;
-    }
-    if DRIFT {
-        let norm2 = |s: &[__m256d; 3]| _mm256_add_pd(_mm256_add_pd(component4(s, 0), component4(s, 1)), component4(s, 2));
-        let v2 = _mm256_max_pd(norm2(&sv), _mm256_loadu_pd(max.v2.as_ptr()));
-        _mm256_storeu_pd(max.v2.as_mut_ptr(), v2);
-        let d2 = if x_ref.is_some() { _mm256_max_pd(norm2(&sd), _mm256_loadu_pd(max.d2.as_ptr())) } else { _mm256_set1_pd(f64::INFINITY) };
-        _mm256_storeu_pd(max.d2.as_mut_ptr(), d2);
-    }
-    true
+    a
 }
 
 #[cfg(test)]
@@ -459,28 +388,32 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    /// kick8 (width 8) or kick4 (width 4) on particles `a..a + width`, if the machine runs it.
+    /// x, v, w, vp, wp: the state a kick changes.
+    type State<'a> = (&'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3], &'a mut [V3]);
+
+    /// kick8 (width 8) or kick4 (width 4) on the groups from `a` that end by `end`, if the
+    /// machine runs it: the first group not done.
     #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
     fn kick_w(
         width: usize,
         drift: bool,
-        a: usize,
-        (x, v, w, vp, wp): KickState,
+        (a, end): (usize, usize),
+        (x, v, w, vp, wp): State,
         (f, t, mass, inertia): (&[V3], &[V3], &[f64], &[f64]),
         (h, dt, predict): (f64, f64, bool),
         x_ref: Option<&[V3]>,
         max: &mut Maxima8,
-    ) -> Option<bool> {
+    ) -> Option<usize> {
         // SAFETY: each kick runs only where its feature was detected
         unsafe {
             Some(match (width, drift) {
                 (8, _) if !have_kick8() => return None,
                 (4, _) if !have_kick4() => return None,
-                (8, true) => kick8::<true>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
-                (8, false) => kick8::<false>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
-                (4, true) => kick4::<true>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
-                (4, false) => kick4::<false>(a, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (8, true) => kick8::<true>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (8, false) => kick8::<false>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (4, true) => kick4::<true>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (4, false) => kick4::<false>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
                 _ => unreachable!("no kick of width {width}"),
             })
         }
@@ -516,9 +449,10 @@ mod tests {
             let (mut x, mut v, mut w, mut vp, mut wp) = (x0.clone(), v0.clone(), w0.clone(), vp0.clone(), wp0.clone());
             let mut max = Maxima8::default();
             let state = (&mut x[..], &mut v[..], &mut w[..], &mut vp[..], &mut wp[..]);
-            let Some(small) = kick_w(width, drift, 3, state, (&f, &t, &mass, &inertia), (h, dt, predict), Some(&x_ref), &mut max) else {
+            let Some(stop) = kick_w(width, drift, (3, n), state, (&f, &t, &mass, &inertia), (h, dt, predict), Some(&x_ref), &mut max) else {
                 return false;
             };
+            let small = stop == n;
             let open = Domain::open();
             // the notes: the scalar code's maxima over the eight, bit for bit
             let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0, 0.0);
@@ -556,12 +490,12 @@ mod tests {
         true
     }
 
-    /// kick_run does the groups one call of kick8 or kick4 would, each the same bits, and stops
-    /// at the first group a kick hands on (a NaN in the third of five groups), or where fewer
-    /// than a group's particles remain.
+    /// One call of kick8 or kick4 over five groups is the same bits as a call per group, and stops
+    /// at the first group it hands on (a NaN in the third), or where fewer than a group's
+    /// particles remain.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn kick_run_is_the_kicks_group_by_group_and_stops_at_a_blown_up_group() {
+    fn kicks_in_one_call_are_the_kicks_group_by_group_and_stop_at_a_blown_up_group() {
         for width in [8, 4] {
             let n = 5 * width + 3;
             let vecs = |s: f64| (0..n).map(|i| V3::new(s * i as f64, -s, 0.5 * s * i as f64)).collect::<Vec<V3>>();
@@ -573,16 +507,15 @@ mod tests {
                 if let Some(b) = blown {
                     v0[b].x = f64::NAN;
                 }
-                // group by group with kick_w
+                // a call per group
                 let (mut x1, mut v1, mut w1, mut vp1, mut wp1) = (vecs(1e-3), v0.clone(), vecs(1.0), vecs(0.0), vecs(0.0));
                 let mut max1 = Maxima8::default();
                 let mut stop1 = 0;
                 while stop1 + width <= n {
                     let state = (&mut x1[..], &mut v1[..], &mut w1[..], &mut vp1[..], &mut wp1[..]);
-                    match kick_w(width, true, stop1, state, (&f, &t, &mass, &inertia), steps, Some(&x_ref), &mut max1) {
-                        None => break,
-                        Some(true) => stop1 += width,
-                        Some(false) => break,
+                    match kick_w(width, true, (stop1, stop1 + width), state, (&f, &t, &mass, &inertia), steps, Some(&x_ref), &mut max1) {
+                        Some(s) if s == stop1 + width => stop1 = s,
+                        _ => break,
                     }
                 }
                 if stop1 == 0 && !(if width == 8 { have_kick8() } else { have_kick4() }) {
@@ -593,15 +526,8 @@ mod tests {
                 let (mut x2, mut v2, mut w2, mut vp2, mut wp2) = (vecs(1e-3), v0.clone(), vecs(1.0), vecs(0.0), vecs(0.0));
                 let mut max2 = Maxima8::default();
                 let state = (&mut x2[..], &mut v2[..], &mut w2[..], &mut vp2[..], &mut wp2[..]);
-                let rates = (&f[..], &t[..], &mass[..], &inertia[..]);
-                // SAFETY: the feature of the width was detected just above
-                let stop2 = unsafe {
-                    if width == 8 {
-                        kick_run::<8, true>(0, n, state, rates, steps, Some(&x_ref), &mut max2)
-                    } else {
-                        kick_run::<4, true>(0, n, state, rates, steps, Some(&x_ref), &mut max2)
-                    }
-                };
+                let stop2 =
+                    kick_w(width, true, (0, n), state, (&f, &t, &mass, &inertia), steps, Some(&x_ref), &mut max2).expect("the kick runs here");
                 let want = blown.map_or(5 * width, |b| b / width * width);
                 assert_eq!((stop1, stop2), (want, want), "width {width}, blown {blown:?}");
                 let bits = |a: &[V3]| a.iter().map(|q| q.map(f64::to_bits)).collect::<Vec<_>>();
@@ -636,7 +562,7 @@ mod tests {
             let (mut x, mut v, mut w, mut vp, mut wp) = (one(1e-3), v0, one(1.0), one(0.0), one(0.0));
             let mut max = Maxima8::default();
             let state = (&mut x[..], &mut v[..], &mut w[..], &mut vp[..], &mut wp[..]);
-            let small = kick_w(width, true, 0, state, (&f, &t, &mass, &inertia), (0.5e-6, 1e-6, true), x_ref, &mut max);
+            let small = kick_w(width, true, (0, n), state, (&f, &t, &mass, &inertia), (0.5e-6, 1e-6, true), x_ref, &mut max).map(|stop| stop == n);
             (small, max.max())
         };
         if run(one(0.1), None).0.is_none() {
