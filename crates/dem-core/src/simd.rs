@@ -157,6 +157,21 @@ pub(crate) unsafe fn compress4_epi32(q: __m128i, mask: i32) -> __m128i {
     _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(q), idx))
 }
 
+/// Whether the eight 32-bit indices in `a` and `b` all lie below `n`: one unsigned comparison of
+/// their largest, where a check index by index costs eight compares and branches.
+///
+/// # Safety
+/// The machine has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn all_below8(a: __m128i, b: __m128i, n: usize) -> bool {
+    let Some(last) = n.checked_sub(1) else { return false };
+    let lim = _mm_set1_epi32(last.min(u32::MAX as usize) as u32 as i32);
+    let m = _mm_max_epu32(a, b);
+    _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_min_epu32(m, lim), m)) == 0xffff
+}
+
 /// The 3-vectors at `p[3 idx[k]..3 idx[k] + 3]` for k = 0..4, as registers of their x, y and z
 /// components: four row loads (masked to three numbers, so the last vector of an array reads
 /// nothing past it) and a 4 x 4 transpose. On AMD's Zen 3 this is much cheaper than three
@@ -265,6 +280,34 @@ mod tests {
                 for (o, &k) in kept.iter().enumerate() {
                     assert_eq!((got[o], goti[o]), (10.0 + k as f64, 20 + k as i32), "mask {m:04b}, lane {o}");
                 }
+            }
+        }
+    }
+
+    /// all_below8 against the index-by-index check, with indices at and past 2^31 (which a signed
+    /// comparison would take for negative) and lengths of 0, 1 and past u32::MAX.
+    #[test]
+    fn avx2_index_check_is_the_plain_one() {
+        if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 here: nothing to check");
+            return;
+        }
+        let big = 1u32 << 31;
+        let sets: [[u32; 8]; 5] = [
+            [0, 1, 2, 3, 4, 5, 6, 7],
+            [7, 0, 0, 0, 0, 0, 0, 0],
+            [0, 0, 0, 0, 0, 0, 0, 9],
+            [big, 0, 0, 0, 0, 0, 0, 0],
+            [0, 0, 0, 0, 0, 0, 0, u32::MAX],
+        ];
+        for idx in sets {
+            for n in [0usize, 1, 7, 8, 9, 10, big as usize, big as usize + 1, u32::MAX as usize, u32::MAX as usize + 1] {
+                let plain = idx.iter().all(|&k| (k as usize) < n);
+                let got = unsafe {
+                    let (a, b) = (_mm_loadu_si128(idx.as_ptr() as *const __m128i), _mm_loadu_si128(idx.as_ptr().add(4) as *const __m128i));
+                    all_below8(a, b, n)
+                };
+                assert_eq!(got, plain, "indices {idx:?}, n = {n}");
             }
         }
     }

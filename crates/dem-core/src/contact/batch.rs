@@ -346,19 +346,18 @@ pub(super) fn gather_width() -> usize {
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(super) unsafe fn gather4(xr: &[Reach], nbr: &[u32; 4], owner: &[u32; 4], kk0: u32, springs: Option<&mut [f64; 12]>, b: &mut Batch) -> bool {
-    use crate::simd::{columns4, compress4_epi32, compress4_pd};
+    use crate::simd::{all_below8, columns4, compress4_epi32, compress4_pd};
     use std::arch::x86_64::*;
-    let n = xr.len();
     assert!(b.len + 4 <= LANES);
-    if nbr.iter().chain(owner).any(|&k| k as usize >= n) {
-        return false;
-    }
     // SAFETY (every block below): the loads and stores stay within `nbr`, `owner` and `xr`
-    // (every index is checked below n; its records are 32-byte aligned) and the batch (four
-    // lanes of room, asserted).
+    // (every index is checked below its length; its records are 32-byte aligned) and the batch
+    // (four lanes of room, asserted).
     unsafe {
         let vj = _mm_loadu_si128(nbr.as_ptr() as *const __m128i);
         let vi = _mm_loadu_si128(owner.as_ptr() as *const __m128i);
+        if !all_below8(vi, vj, xr.len()) {
+            return false;
+        }
         let p = xr.as_ptr() as *const f64;
         let (xi, xj) = (columns4(p, *owner), columns4(p, *nbr));
         let (dx, dy, dz) = (_mm256_sub_pd(xi[0], xj[0]), _mm256_sub_pd(xi[1], xj[1]), _mm256_sub_pd(xi[2], xj[2]));
@@ -429,7 +428,7 @@ pub(super) unsafe fn fetch_lanes(x: &Inputs, b: &mut Batch) -> usize {
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(super) unsafe fn fetch4(x: &Inputs, l: usize, b: &mut Batch) -> bool {
-    use crate::simd::{pick4, rows4};
+    use crate::simd::{all_below8, pick4, rows4};
     use std::arch::x86_64::*;
     use std::mem::{offset_of, size_of};
     let n = x.vel.len().min(x.omega.len()).min(x.radius.len()).min(x.mass.len()).min(x.material.len());
@@ -443,7 +442,8 @@ pub(super) unsafe fn fetch4(x: &Inputs, l: usize, b: &mut Batch) -> bool {
     let count = b.len - l;
     let lane = |ix: &[u32; LANES], k: usize| if k < count { ix[l + k] } else { ix[l] };
     let (ii, jj) = ([0, 1, 2, 3].map(|k| lane(&b.i, k)), [0, 1, 2, 3].map(|k| lane(&b.j, k)));
-    if ii.iter().chain(&jj).any(|&k| k as usize >= n) {
+    // SAFETY: the loads read the two arrays of four; the machine has AVX2 (the caller's promise)
+    if !unsafe { all_below8(_mm_loadu_si128(ii.as_ptr() as *const __m128i), _mm_loadu_si128(jj.as_ptr() as *const __m128i), n) } {
         return false;
     }
     // SAFETY (every block below): loads and stores stay within the batch's lanes l..l + 4 and

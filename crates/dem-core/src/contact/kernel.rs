@@ -464,15 +464,28 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         // a history that is the tangential spring alone (three numbers at its start) is read and
         // cleared by the gather in vectors
         let spring_alone = FRICTION && !R::SPRING && size_of::<Hist<T, R, W>>() == 24 && std::mem::offset_of!(Hist<T, R, W>, 0) == 0;
+        // the entries gathered here lie within the list's arrays and the block's histories and
+        // touch flags, so that the loop indexes them unchecked (the entry-by-entry gather takes
+        // any others, and reports one out of range)
+        let e1 = e1.min(nl.nbr.len()).min(nl.owner.len()).min(base + sink.h.len().min(sink.t.len()));
+        if *e < base {
+            return;
+        }
         while *e + WIDTH <= e1 {
             if b.len + WIDTH > LANES {
                 sink.flush::<N, FRICTION, TRUNCATE>(ctx, b);
             }
             let (l0, k0) = (b.len, *e - base);
-            let (nbr, owner) = (&nl.nbr[*e..*e + WIDTH], &nl.owner[*e..*e + WIDTH]);
-            // with `spring_alone` the histories (the slice is checked to hold them) are three
-            // numbers each, the spring
-            let springs = spring_alone.then(|| sink.h[k0..k0 + WIDTH].as_mut_ptr() as *mut f64);
+            // SAFETY: base <= *e and *e + WIDTH <= e1, within the four arrays (above)
+            let (nbr, owner, springs, touch) = unsafe {
+                (
+                    nl.nbr.get_unchecked(*e..*e + WIDTH),
+                    nl.owner.get_unchecked(*e..*e + WIDTH),
+                    // with `spring_alone` the histories are three numbers each, the spring
+                    spring_alone.then(|| sink.h.as_mut_ptr().add(k0) as *mut f64),
+                    sink.t.as_mut_ptr().add(k0),
+                )
+            };
             // SAFETY: the machine has the width's features (the caller's promise); `springs`
             // points to 3 WIDTH numbers, as above
             let gathered = unsafe {
@@ -498,7 +511,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 }
                 sink.h[k0..k0 + WIDTH].fill(Default::default());
             }
-            sink.t[k0..k0 + WIDTH].fill(false);
+            // SAFETY: WIDTH flags from k0 (as above); no reference into them is live
+            unsafe { std::ptr::write_bytes(touch, 0, WIDTH) };
             *e += WIDTH;
         }
         if b.len == LANES {
