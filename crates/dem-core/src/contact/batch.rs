@@ -138,7 +138,7 @@ fn width() -> Width {
     }
 }
 
-/// Every lane's contact (all `LANES`; the lanes past `len` hold harmless numbers). `FRICTION`:
+/// The filled lanes' contacts (and those after them up to a multiple of eight). `FRICTION`:
 /// the tangential spring is on; `TRUNCATE`: on overflow it is truncated to the Coulomb limit
 /// (else reset to zero); `ROLL`: the rolling spring is on; `HERTZ`: the normal law is Hertz's
 /// (else Hooke's).
@@ -527,7 +527,16 @@ fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f
 /// branches.
 #[inline(always)]
 fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
-    for k in 0..LANES {
+    // the filled lanes, eight at a time (the lanes past `len` hold harmless numbers)
+    for k0 in (0..b.len.min(LANES)).step_by(8) {
+        lanes8::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, k0.min(LANES - 8), dt);
+    }
+}
+
+/// [`lanes`] for lanes `k0..k0 + 8`.
+#[inline(always)]
+fn lanes8<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, k0: usize, dt: f64) {
+    for k in k0..k0 + 8 {
         let (dx, dy, dz) = (b.d[0][k], b.d[1][k], b.d[2][k]);
         let r2 = b.r2[k];
         let (ri, rj) = (b.ri[k], b.rj[k]);
