@@ -16,10 +16,10 @@ use std::time::Instant;
 /// Particles per block of the pair pass ([`crate::neighbor::PAIR_BLOCK`]).
 const CHUNK: usize = crate::neighbor::PAIR_BLOCK;
 
-/// Particles per task of pass 2. Its sums do not depend on how it is cut, so its tasks are
-/// smaller than the pair blocks: the cost per particle varies more (wall contacts, cross-block
-/// pairs), and ten tasks of 1024 on two threads left one waiting for the other.
-const FINISH_TASK: usize = 256;
+/// Particles per task of pass 2 (its sums do not depend on how it is cut). 1024 against 256: the
+/// pass 4% cheaper on one thread (segment C of the settle scene) and no dearer on two (segments
+/// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
+const FINISH_TASK: usize = 1024;
 
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
