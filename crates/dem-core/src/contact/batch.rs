@@ -30,6 +30,9 @@ use crate::state::V3;
 /// Lanes per batch: 64 pairs of 33 numbers fill about 17 KiB, within L1.
 pub(super) const LANES: usize = 64;
 
+// the contact arithmetic runs eight lanes at a time ([`lanes`])
+const _: () = assert!(LANES % 8 == 0);
+
 /// A particle's position and reach radius ([`super::kernel`]'s `reach_radii`) in one aligned
 /// record of 32 bytes, `[x, y, z, reach]`: the gather's reach test reads one record (one load,
 /// within one cache line) per particle instead of a position and a radius from two arrays.
