@@ -431,7 +431,7 @@ pub(super) unsafe fn fetch_lanes(x: &Inputs, b: &mut Batch) -> usize {
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(super) unsafe fn fetch4(x: &Inputs, l: usize, b: &mut Batch) -> bool {
-    use crate::simd::{all_below8, pick4, rows4};
+    use crate::simd::{pick4, rows4};
     use std::arch::x86_64::*;
     use std::mem::{offset_of, size_of};
     let n = x.vel.len().min(x.omega.len()).min(x.radius.len()).min(x.mass.len()).min(x.material.len());
@@ -445,8 +445,7 @@ pub(super) unsafe fn fetch4(x: &Inputs, l: usize, b: &mut Batch) -> bool {
     let count = b.len - l;
     let lane = |ix: &[u32; LANES], k: usize| if k < count { ix[l + k] } else { ix[l] };
     let (ii, jj) = ([0, 1, 2, 3].map(|k| lane(&b.i, k)), [0, 1, 2, 3].map(|k| lane(&b.j, k)));
-    // SAFETY: the loads read the two arrays of four; the machine has AVX2 (the caller's promise)
-    if !unsafe { all_below8(_mm_loadu_si128(ii.as_ptr() as *const __m128i), _mm_loadu_si128(jj.as_ptr() as *const __m128i), n) } {
+    if ii.iter().chain(&jj).any(|&k| k as usize >= n) {
         return false;
     }
     // SAFETY (every block below): loads and stores stay within the batch's lanes l..l + 4 and
