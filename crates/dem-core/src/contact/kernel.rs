@@ -16,6 +16,12 @@ use std::time::Instant;
 /// Particles per block of the pair pass ([`crate::neighbor::PAIR_BLOCK`]).
 const CHUNK: usize = crate::neighbor::PAIR_BLOCK;
 
+thread_local! {
+    /// A thread's batch, kept from block to block: a new one (20 kB) at each block of the batched
+    /// pair pass cost 2% of the dilute start of the settle scene in allocation and copies.
+    static BATCH: std::cell::Cell<Option<Box<Batch>>> = const { std::cell::Cell::new(None) };
+}
+
 /// Particles per task of pass 2 (its sums do not depend on how it is cut). 1024 against 256: the
 /// pass 4% cheaper on one thread (segment C of the settle scene) and no dearer on two (segments
 /// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
@@ -543,7 +549,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         af.fill(V3::zeros());
         at.fill(V3::zeros());
         let mut deep: Option<(u32, u32)> = None;
-        let mut b = Batch::new();
+        // the thread's batch from its last block (lanes past the count are never read)
+        let mut b = BATCH.take().unwrap_or_else(Batch::new);
+        b.len = 0;
         let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let (mut e, e1) = (base, nl.start[c1] as usize);
@@ -591,6 +599,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         if b.len > 0 {
             sink.flush::<N, FRICTION, TRUNCATE>(ctx, &mut b);
         }
+        BATCH.set(Some(b));
         deep
     }
 
