@@ -27,6 +27,9 @@ thread_local! {
 /// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
 const FINISH_TASK: usize = 1024;
 
+/// Particles of a task whose sums pass 2 completes before it kicks them.
+const FINISH_RUN: usize = 128;
+
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
     /// Particles that take part in no pair although the list holds them (removed since its last
@@ -818,137 +821,149 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let c0 = ci * FINISH_TASK;
                 let wall_base = nl.wall_start[c0] as usize;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
-                for a in 0..xs.len() {
-                    let i = c0 + a;
-                    let m = c.mass[i];
-                    let mut fi = c.gravity * m;
-                    let mut ti = V3::zeros();
-                    // wall contacts (most particles have no candidate wall)
-                    let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
-                    if g0 < g1 {
-                        let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                        let (wall_dt, impacts) = match c.sub {
-                            Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
-                            _ => (c.dt, true),
-                        };
-                        for g in g0..g1 {
-                            let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
-                            match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
-                                Some((o, _)) => {
-                                    fi += o.f;
-                                    ti += o.tp;
-                                    wt[slot] = true;
-                                }
-                                None if wt[slot] => {
-                                    // the contact ended: forget its history
-                                    wh[slot] = Default::default();
-                                    wt[slot] = false;
-                                }
-                                None => {}
-                            }
-                        }
-                    }
-                    // pairs with partners in earlier blocks, in entry order
-                    for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
-                        let e = e as usize;
-                        if touch[e] {
-                            fi -= out[e].f;
-                            ti += out[e].tj;
-                        }
-                    }
-                    // pairs within the block, and this particle's own pairs (pass 1's block sums)
-                    fi += fs[a];
-                    ti += ts[a];
-                    if let Some((ef, et)) = c.extra {
-                        fi += ef[i];
-                        ti += et[i];
-                    }
-                    fs[a] = fi;
-                    ts[a] = ti;
-                }
-                if c.mode == Finish::None {
-                    return (bad, v2, d2);
-                }
-                // the integrator's work, eight (AVX-512) or four (AVX2) particles at a time in
-                // vectors where it can run so (an open box, none frozen), then the rest one by
-                // one; both the same arithmetic
                 let drift = c.mode == Finish::KickDrift;
                 // this task's positions at the last build, if they match
                 let x_ref = have_ref.then(|| &st.x_ref[c0..c0 + xs.len()]);
-                #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
-                let mut a0 = 0;
                 #[cfg(target_arch = "x86_64")]
-                if kick_width > 0 {
-                    let mut max = ss::Maxima8::default();
-                    while a0 + kick_width <= xs.len() {
-                        // SAFETY: AVX-512 F or AVX2 was detected (`kick_width`); the kicks check
-                        // the lengths
-                        let stop = unsafe {
-                            let end = xs.len();
-                            let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
-                            match (kick_width, drift) {
-                                (8, true) => {
-                                    ss::kick8::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
-                                }
-                                (8, false) => {
-                                    ss::kick8::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
-                                }
-                                (_, true) => {
-                                    ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
-                                }
-                                (_, false) => {
-                                    ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                let mut max = ss::Maxima8::default();
+                // in runs of FINISH_RUN particles, the sums and then the kicks of each, so that
+                // the kicks read the sums from the nearest cache
+                let mut s0 = 0;
+                while s0 < xs.len() {
+                    let s1 = (s0 + FINISH_RUN).min(xs.len());
+                    for a in s0..s1 {
+                        let i = c0 + a;
+                        let m = c.mass[i];
+                        let mut fi = c.gravity * m;
+                        let mut ti = V3::zeros();
+                        // wall contacts (most particles have no candidate wall)
+                        let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
+                        if g0 < g1 {
+                            let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
+                            let (wall_dt, impacts) = match c.sub {
+                                Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
+                                _ => (c.dt, true),
+                            };
+                            for g in g0..g1 {
+                                let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
+                                match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
+                                    Some((o, _)) => {
+                                        fi += o.f;
+                                        ti += o.tp;
+                                        wt[slot] = true;
+                                    }
+                                    None if wt[slot] => {
+                                        // the contact ended: forget its history
+                                        wh[slot] = Default::default();
+                                        wt[slot] = false;
+                                    }
+                                    None => {}
                                 }
                             }
-                        };
-                        if stop + kick_width > xs.len() {
-                            a0 = stop;
-                            break;
                         }
-                        // a number not finite or near overflow in the group at `stop`: the
-                        // scalar notes find which
-                        for a in stop..stop + kick_width {
-                            ss::note_kicked(
-                                c0 + a,
-                                drift,
-                                (&xs[a], &vs[a], &ws[a], &vps[a]),
-                                x_ref.map(|r| &r[a]),
-                                c.domain,
-                                &mut bad,
-                                &mut v2,
-                                &mut d2,
-                            );
+                        // pairs with partners in earlier blocks, in entry order
+                        for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
+                            let e = e as usize;
+                            if touch[e] {
+                                fi -= out[e].f;
+                                ti += out[e].tj;
+                            }
                         }
-                        a0 = stop + kick_width;
+                        // pairs within the block, and this particle's own pairs (pass 1's block sums)
+                        fi += fs[a];
+                        ti += ts[a];
+                        if let Some((ef, et)) = c.extra {
+                            fi += ef[i];
+                            ti += et[i];
+                        }
+                        fs[a] = fi;
+                        ts[a] = ti;
                     }
-                    let (mv, md) = max.max();
-                    (v2, d2) = (v2.max(mv), d2.max(md));
-                }
-                for a in a0..xs.len() {
-                    let i = c0 + a;
-                    let (fi, ti) = (fs[a], ts[a]);
-                    if c.frozen.is_some_and(|f| f[i]) {
+                    if c.mode == Finish::None {
+                        s0 = s1;
                         continue;
                     }
-                    // closing half kick of this step, on copies held in registers (a reload of
-                    // a position just stored a component at a time stalls the store buffer)
-                    let (mut x, mut v, mut w) = (xs[a], vs[a], ws[a]);
-                    let dv = fi * (h / c.mass[i]);
-                    let dw = ti * (h / c.inertia[i]);
-                    v += dv;
-                    w += dw;
-                    if drift {
-                        // opening half kick and drift of the next step (the same function as the
-                        // separate pass, so results do not depend on the fusion)
-                        let (mut vp, mut wp) = (vps[a], wps[a]);
-                        ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
-                        vps[a] = vp;
-                        wps[a] = wp;
-                        xs[a] = x;
+                    // the integrator's work, eight (AVX-512) or four (AVX2) particles at a time in
+                    // vectors where it can run so (an open box, none frozen), then the rest one by
+                    // one; both the same arithmetic
+                    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+                    let mut a0 = s0;
+                    #[cfg(target_arch = "x86_64")]
+                    if kick_width > 0 {
+                        while a0 + kick_width <= s1 {
+                            // SAFETY: AVX-512 F or AVX2 was detected (`kick_width`); the kicks check
+                            // the lengths
+                            let stop = unsafe {
+                                let end = s1;
+                                let (m, inertia) = (&c.mass[c0..], &c.inertia[c0..]);
+                                match (kick_width, drift) {
+                                    (8, true) => {
+                                        ss::kick8::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                    }
+                                    (8, false) => {
+                                        ss::kick8::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                    }
+                                    (_, true) => {
+                                        ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                    }
+                                    (_, false) => {
+                                        ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                    }
+                                }
+                            };
+                            if stop + kick_width > s1 {
+                                a0 = stop;
+                                break;
+                            }
+                            // a number not finite or near overflow in the group at `stop`: the
+                            // scalar notes find which
+                            for a in stop..stop + kick_width {
+                                ss::note_kicked(
+                                    c0 + a,
+                                    drift,
+                                    (&xs[a], &vs[a], &ws[a], &vps[a]),
+                                    x_ref.map(|r| &r[a]),
+                                    c.domain,
+                                    &mut bad,
+                                    &mut v2,
+                                    &mut d2,
+                                );
+                            }
+                            a0 = stop + kick_width;
+                        }
                     }
-                    vs[a] = v;
-                    ws[a] = w;
-                    ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref.map(|r| &r[a]), c.domain, &mut bad, &mut v2, &mut d2);
+                    for a in a0..s1 {
+                        let i = c0 + a;
+                        let (fi, ti) = (fs[a], ts[a]);
+                        if c.frozen.is_some_and(|f| f[i]) {
+                            continue;
+                        }
+                        // closing half kick of this step, on copies held in registers (a reload of
+                        // a position just stored a component at a time stalls the store buffer)
+                        let (mut x, mut v, mut w) = (xs[a], vs[a], ws[a]);
+                        let dv = fi * (h / c.mass[i]);
+                        let dw = ti * (h / c.inertia[i]);
+                        v += dv;
+                        w += dw;
+                        if drift {
+                            // opening half kick and drift of the next step (the same function as the
+                            // separate pass, so results do not depend on the fusion)
+                            let (mut vp, mut wp) = (vps[a], wps[a]);
+                            ss::open_step(&mut x, &mut v, &mut w, &mut vp, &mut wp, dv, dw, c.dt, c.domain, c.predict);
+                            vps[a] = vp;
+                            wps[a] = wp;
+                            xs[a] = x;
+                        }
+                        vs[a] = v;
+                        ws[a] = w;
+                        ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref.map(|r| &r[a]), c.domain, &mut bad, &mut v2, &mut d2);
+                    }
+                    s0 = s1;
+                }
+                #[cfg(target_arch = "x86_64")]
+                {
+                    let (mv, md) = max.max();
+                    (v2, d2) = (v2.max(mv), d2.max(md));
                 }
                 (bad, v2, d2)
             })
