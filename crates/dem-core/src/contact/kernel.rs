@@ -27,7 +27,10 @@ thread_local! {
 /// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
 const FINISH_TASK: usize = 1024;
 
-/// Particles of a task whose sums pass 2 completes before it kicks them.
+/// Particles of a task whose sums pass 2 completes before it kicks them: a run's sums (6 kB)
+/// are still in the first-level cache for its kicks, a whole task's (48 kB) were not. Runs of 128
+/// against whole tasks: the pass 8% cheaper in segment C of the settle scene, 14% in segment A;
+/// runs of 64 and 256 the same as 128 within the noise.
 const FINISH_RUN: usize = 128;
 
 /// What the force pass reads.
@@ -552,7 +555,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         af.fill(V3::zeros());
         at.fill(V3::zeros());
         let mut deep: Option<(u32, u32)> = None;
-        // the thread's batch from its last block (lanes past the count are never read)
+        // the thread's batch from its last block: the lanes past the count hold an earlier pair's
+        // finite values, which the arithmetic (in eights) may compute but nothing reads
         let mut b = BATCH.take().unwrap_or_else(Batch::new);
         b.len = 0;
         let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };

@@ -171,8 +171,8 @@ impl Maxima8 {
 }
 
 /// The particle pass's integrator work for the groups of eight particles `a..a + 8`,
-/// `a + 8..a + 16`, ... that end by `end`, in vectors (one call for a task's particles, the
-/// slices' lengths checked once): the closing half kick v += F (h/m), w += T (h/I) (h = dt/2) and, with `DRIFT`, the
+/// `a + 8..a + 16`, ... that end by `end`, in vectors (one call per run of a task's particles,
+/// the slices' lengths checked once per call): the closing half kick v += F (h/m), w += T (h/I) (h = dt/2) and, with `DRIFT`, the
 /// next step's opening half kick, drift and dashpot velocities as in [`open_step`]. Eight
 /// particles' vectors are 24 consecutive numbers, three registers; each particle's h/m is
 /// spread over its three lanes by a permutation. Every operation is the scalar code's, in its
