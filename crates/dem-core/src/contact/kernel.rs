@@ -832,8 +832,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let mut max = ss::Maxima8::default();
                 // in runs of FINISH_RUN particles, the sums and then the kicks of each, so that
                 // the kicks read the sums from the nearest cache
-                let mut s0 = 0;
-                while s0 < xs.len() {
+                for s0 in (0..xs.len()).step_by(FINISH_RUN) {
                     let s1 = (s0 + FINISH_RUN).min(xs.len());
                     for a in s0..s1 {
                         let i = c0 + a;
@@ -884,7 +883,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         ts[a] = ti;
                     }
                     if c.mode == Finish::None {
-                        s0 = s1;
                         continue;
                     }
                     // the integrator's work, eight (AVX-512) or four (AVX2) particles at a time in
@@ -962,7 +960,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         ws[a] = w;
                         ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref.map(|r| &r[a]), c.domain, &mut bad, &mut v2, &mut d2);
                     }
-                    s0 = s1;
                 }
                 #[cfg(target_arch = "x86_64")]
                 {
