@@ -774,6 +774,9 @@ impl Simulation {
             let out = self.finish_pass(mode);
             self.step_count += 1;
             if let Some(i) = out.bad {
+                // after a fused drift the forces are not all complete (the particle pass's
+                // plain particles keep their block sums)
+                self.forces_ready = false;
                 return Err(StepError::NonFinite {
                     id: self.particles.id[i],
                     step: self.step_count,

@@ -830,17 +830,35 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let x_ref = have_ref.then(|| &st.x_ref[c0..c0 + xs.len()]);
                 #[cfg(target_arch = "x86_64")]
                 let mut max = ss::Maxima8::default();
+                // where the four-wide kick runs between two steps (KickDrift, no force module),
+                // the sums below skip the particles with no candidate wall and no pair record
+                // (most of them: 70% of the settle scene's settled pile), flagged in `plain`,
+                // and the kick completes their sums (F = g m + block sum, T = 0 + block sum) in
+                // its registers ([`ss::kick4`]). Their `fs` and `ts` keep the block sums until
+                // the next pair pass clears them; the last step of a call (Kick) completes every
+                // particle's, which the next call's opening kick reads.
+                #[cfg(target_arch = "x86_64")]
+                let lean = drift && kick_width == 4 && c.extra.is_none();
+                #[cfg(not(target_arch = "x86_64"))]
+                let lean = false;
+                let mut plain = [false; FINISH_TASK];
                 // in runs of FINISH_RUN particles, the sums and then the kicks of each, so that
                 // the kicks read the sums from the nearest cache
                 for s0 in (0..xs.len()).step_by(FINISH_RUN) {
                     let s1 = (s0 + FINISH_RUN).min(xs.len());
                     for a in s0..s1 {
                         let i = c0 + a;
+                        let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
+                        let cross = nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize;
+                        if lean && g0 == g1 && cross.is_empty() {
+                            plain[a] = true;
+                            continue;
+                        }
+                        plain[a] = false;
                         let m = c.mass[i];
                         let mut fi = c.gravity * m;
                         let mut ti = V3::zeros();
                         // wall contacts (most particles have no candidate wall)
-                        let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
                         if g0 < g1 {
                             let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
                             let (wall_dt, impacts) = match c.sub {
@@ -865,7 +883,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                             }
                         }
                         // pairs with partners in earlier blocks, in entry order
-                        for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
+                        for &e in &nl.cross_entry[cross] {
                             let e = e as usize;
                             if touch[e] {
                                 fi -= out[e].f;
@@ -906,10 +924,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                                         ss::kick8::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
                                     }
                                     (_, true) => {
-                                        ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                        let plain = lean.then_some((&plain[..], c.gravity));
+                                        ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, plain)
                                     }
                                     (_, false) => {
-                                        ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max)
+                                        ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, None)
                                     }
                                 }
                             };
@@ -936,6 +955,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     }
                     for a in a0..s1 {
                         let i = c0 + a;
+                        if lean && plain[a] {
+                            // the sums skipped above, as they would have made them
+                            let (mut fi, mut ti) = (c.gravity * c.mass[i], V3::zeros());
+                            fi += fs[a];
+                            ti += ts[a];
+                            (fs[a], ts[a]) = (fi, ti);
+                        }
                         let (fi, ti) = (fs[a], ts[a]);
                         if c.frozen.is_some_and(|f| f[i]) {
                             continue;

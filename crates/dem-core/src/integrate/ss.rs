@@ -289,6 +289,13 @@ pub fn have_kick4() -> bool {
 /// numbers, three registers of four; the same operations in the same order, so bit-identical to
 /// the scalar code as well. The notes go to lanes 0..4 of `max`.
 ///
+/// With `plain` (flags indexed like the other slices, and the gravity), the flagged particles'
+/// `f` and `t` are pass 1's block sums alone (the particle pass skipped them: no wall, no pair
+/// record), and the kick completes them as the particle pass's sums would, F = g m + f and
+/// T = 0 + t (the same additions: IEEE addition is commutative), without storing them. The
+/// others' sums are complete; adding 0 to their torques changes no bit (a sum that starts from
+/// +0 is never -0).
+///
 /// # Safety
 /// The machine must have AVX2 ([`have_kick4`]). Every slice must hold at least `end` entries
 /// (checked).
@@ -313,6 +320,7 @@ pub unsafe fn kick4<const DRIFT: bool>(
     predict: bool,
     x_ref: Option<&[V3]>,
     max: &mut Maxima8,
+    plain: Option<(&[bool], V3)>,
 ) -> usize {
     use crate::simd::component4;
     use std::arch::x86_64::*;
@@ -320,6 +328,7 @@ pub unsafe fn kick4<const DRIFT: bool>(
     assert!(x.len() >= n && v.len() >= n && w.len() >= n && vp.len() >= n && wp.len() >= n);
     assert!(f.len() >= n && t.len() >= n && mass.len() >= n && inertia.len() >= n);
     assert!(x_ref.is_none_or(|r| r.len() >= n));
+    assert!(plain.is_none_or(|(p, _)| p.len() >= n));
     // lane k of register r holds component (4 r + k) mod 3 of particle (4 r + k) / 3: the
     // particles of the three registers' lanes are 0 0 0 1, 1 1 2 2 and 2 3 3 3
     let spread = |r: usize, q: __m256d| match r {
@@ -327,6 +336,9 @@ pub unsafe fn kick4<const DRIFT: bool>(
         1 => _mm256_permute4x64_pd::<0b10_10_01_01>(q),
         _ => _mm256_permute4x64_pd::<0b11_11_11_10>(q),
     };
+    // the gravity in the registers' layout of components
+    let g = plain.map_or(V3::zeros(), |(_, g)| g);
+    let gs = [_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y), _mm256_setr_pd(g.z, g.x, g.y, g.z)];
     while a + 4 <= end {
         let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
         let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
@@ -339,10 +351,21 @@ pub unsafe fn kick4<const DRIFT: bool>(
         let abs = |q: __m256d| _mm256_andnot_pd(_mm256_set1_pd(-0.0), q);
         let mut small = 0xf;
         let (mut sv, mut sd) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
+        // with `plain`, all ones in the lanes of the flagged particles, and their masses
+        let flagged = plain.map(|(p, _)| {
+            let bit = |k: usize| -(*p.get_unchecked(a + k) as i64);
+            (_mm256_castsi256_pd(_mm256_setr_epi64x(bit(0), bit(1), bit(2), bit(3))), _mm256_loadu_pd(mass.as_ptr().add(a)))
+        });
         for r in 0..3 {
             let o = 4 * r;
-            let dv = _mm256_mul_pd(_mm256_loadu_pd(pf.add(o)), spread(r, hm));
-            let dw = _mm256_mul_pd(_mm256_loadu_pd(pt.add(o)), spread(r, hi));
+            let (mut fr, mut tr) = (_mm256_loadu_pd(pf.add(o)), _mm256_loadu_pd(pt.add(o)));
+            if let Some((keep, m)) = flagged {
+                let whole = _mm256_add_pd(fr, _mm256_mul_pd(gs[r], spread(r, m)));
+                fr = _mm256_blendv_pd(fr, whole, spread(r, keep));
+                tr = _mm256_add_pd(tr, _mm256_setzero_pd());
+            }
+            let dv = _mm256_mul_pd(fr, spread(r, hm));
+            let dw = _mm256_mul_pd(tr, spread(r, hi));
             let mut vv = _mm256_add_pd(_mm256_loadu_pd(pv.add(o)), dv);
             let mut ww = _mm256_add_pd(_mm256_loadu_pd(pw.add(o)), dw);
             let xx;
@@ -412,8 +435,8 @@ mod tests {
                 (4, _) if !have_kick4() => return None,
                 (8, true) => kick8::<true>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
                 (8, false) => kick8::<false>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
-                (4, true) => kick4::<true>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
-                (4, false) => kick4::<false>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max),
+                (4, true) => kick4::<true>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max, None),
+                (4, false) => kick4::<false>(a, end, x, v, w, vp, wp, f, t, mass, inertia, h, dt, predict, x_ref, max, None),
                 _ => unreachable!("no kick of width {width}"),
             })
         }
@@ -488,6 +511,55 @@ mod tests {
             }
         }
         true
+    }
+
+    /// kick4 given block sums and `plain` flags is kick4 given the sums the particle pass would
+    /// have completed (F = g m + f, T = 0 + t for the flagged particles), bit for bit, torques of
+    /// -0 among them.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn kick4_completes_the_plain_particles_sums_as_the_particle_pass_would() {
+        if !have_kick4() {
+            eprintln!("the four-wide kick does not run here: nothing to compare");
+            return;
+        }
+        let mut rng = Rng::new(11);
+        let n = 16;
+        let mut num = |scale: f64| (rng.uniform() - 0.5) * scale;
+        let mut vecs = |s: f64| (0..n).map(|_| V3::new(num(s), num(s), num(s))).collect::<Vec<V3>>();
+        let (x0, v0, mut w0, vp0, wp0) = (vecs(1e-2), vecs(1.0), vecs(100.0), vecs(1.0), vecs(100.0));
+        let (f, mut t) = (vecs(1e-5), vecs(1e-9));
+        // torques of -0 on spins of -0: only 0 + t (+0) leaves the spin +0
+        for k in [2, 5] {
+            (t[k], w0[k]) = (V3::new(-0.0, 0.0, -0.0), V3::new(-0.0, -0.0, -0.0));
+        }
+        let x_ref = vecs(1e-2);
+        let mass: Vec<f64> = (0..n).map(|k| 1e-6 * (1.0 + 0.1 * k as f64)).collect();
+        let inertia: Vec<f64> = (0..n).map(|k| 1e-13 * (1.0 + 0.2 * k as f64)).collect();
+        let plain: Vec<bool> = (0..n).map(|k| k % 3 != 1).collect();
+        let g = V3::new(0.3, -1.7, -9.81);
+        // the sums as the particle pass's scalar code completes them
+        let (mut fw, mut tw) = (f.clone(), t.clone());
+        for k in (0..n).filter(|&k| plain[k]) {
+            let (mut fi, mut ti) = (g * mass[k], V3::zeros());
+            fi += f[k];
+            ti += t[k];
+            (fw[k], tw[k]) = (fi, ti);
+        }
+        let run = |f: &[V3], t: &[V3], plain: Option<(&[bool], V3)>| {
+            let (mut x, mut v, mut w, mut vp, mut wp) = (x0.clone(), v0.clone(), w0.clone(), vp0.clone(), wp0.clone());
+            let mut max = Maxima8::default();
+            // SAFETY: AVX2 was detected; every slice holds n entries
+            let stop = unsafe {
+                kick4::<true>(0, n, &mut x, &mut v, &mut w, &mut vp, &mut wp, f, t, &mass, &inertia, 0.5e-6, 1e-6, true, Some(&x_ref), &mut max, plain)
+            };
+            assert_eq!(stop, n);
+            let bits = |s: &[V3]| s.iter().map(|q| q.map(f64::to_bits)).collect::<Vec<_>>();
+            (bits(&x), bits(&v), bits(&w), bits(&vp), bits(&wp), max.v2.map(f64::to_bits), max.d2.map(f64::to_bits))
+        };
+        assert!(run(&f, &t, Some((&plain, g))) == run(&fw, &tw, None));
+        // and the flags matter: without them the block sums alone give other velocities
+        assert!(run(&f, &t, None).1 != run(&fw, &tw, None).1);
     }
 
     /// One call of kick8 or kick4 over five groups is the same bits as a call per group, and stops
