@@ -720,7 +720,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             if !b.ok[k] {
                 continue; // its history was cleared by the gather
             }
-            if b.x[k] > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && self.deep.is_none() {
+            if b.x[k] > crate::OVERLAP_LIMIT * b.ri[k].min(b.rj[k]) && self.deep.is_none() {
                 *self.deep = Some((i as u32, j as u32));
             }
             let (f, tp, tn) = batch::out(b, k);
