@@ -87,6 +87,9 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
             &[-1, 0, 1]
         }
     };
+    // a dense grid open along x: each row of three cells is one run of particles (the list is
+    // the same: each particle's entries are sorted below)
+    let rows = dense && !domain.periodic[0];
     let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|ch| {
@@ -100,6 +103,15 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                     continue;
                 }
                 let c = cell_of(&pos[i]);
+                let mut visit = |j: u32| {
+                    if j as usize <= i || skipped(j as usize) {
+                        return;
+                    }
+                    let cut = radius[i] + radius[j as usize] + skin;
+                    if domain.delta(&pos[i], &pos[j as usize]).norm_squared() < cut * cut {
+                        list.push(j);
+                    }
+                };
                 // hashed cells: two neighbouring cells may share a bucket; scan each bucket once
                 let mut seen = [usize::MAX; 27];
                 let mut nseen = 0;
@@ -111,6 +123,14 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                         let Some(y) = shift(c[1], dy, dims[1], domain.periodic[1]) else {
                             continue;
                         };
+                        if rows {
+                            // the dense grid's neighbouring cells along x are consecutive buckets,
+                            // so their particles one run of `sorted`
+                            let row = bucket([0, y, z]);
+                            let (x0, x1) = (c[0].saturating_sub(1) as usize, (c[0] + 1).min(dims[0] - 1) as usize);
+                            sorted[cstart[row + x0] as usize..cstart[row + x1 + 1] as usize].iter().for_each(|&j| visit(j));
+                            continue;
+                        }
                         for &dx in offsets(0) {
                             let Some(x) = shift(c[0], dx, dims[0], domain.periodic[0]) else {
                                 continue;
@@ -123,15 +143,7 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                                 seen[nseen] = f;
                                 nseen += 1;
                             }
-                            for &j in &sorted[cstart[f] as usize..cstart[f + 1] as usize] {
-                                if j as usize <= i || skipped(j as usize) {
-                                    continue;
-                                }
-                                let cut = radius[i] + radius[j as usize] + skin;
-                                if domain.delta(&pos[i], &pos[j as usize]).norm_squared() < cut * cut {
-                                    list.push(j);
-                                }
-                            }
+                            sorted[cstart[f] as usize..cstart[f + 1] as usize].iter().for_each(|&j| visit(j));
                         }
                     }
                 }
