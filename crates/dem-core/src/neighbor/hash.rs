@@ -253,5 +253,12 @@ mod tests {
         let pos2: Vec<V3> = pos.iter().map(|x| V3::new(x[0], x[1] * 0.012 / 0.07, x[2])).collect();
         let (s, nb) = build_half_list(&pos2, &radius, &thin, 0.002, None);
         assert_eq!(pairs(&s, &nb), brute(&pos2, &radius, &thin, 0.002));
+        // open along x (the rows of cells) and periodic along y and z; and one cell wide along x
+        let yz = Domain::new(V3::zeros(), V3::new(0.1, 0.07, 0.05), [false, true, true]);
+        let (s, nb) = build_half_list(&pos, &radius, &yz, 0.002, None);
+        assert_eq!(pairs(&s, &nb), brute(&pos, &radius, &yz, 0.002));
+        let pos3: Vec<V3> = pos.iter().map(|x| V3::new(x[0] * 0.005 / 0.1, x[1], x[2])).collect();
+        let (s, nb) = build_half_list(&pos3, &radius, &yz, 0.002, None);
+        assert_eq!(pairs(&s, &nb), brute(&pos3, &radius, &yz, 0.002));
     }
 }
