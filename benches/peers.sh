@@ -8,8 +8,8 @@
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
 #          benches/peers.sh rounds [K]             (default K = 3)
 # `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
-# thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios and
-# their medians: on a shared machine whose speed drifts from minute to minute, the runs of one
+# thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios (the
+# whole run's, and segments A/B/C's) and the whole run's medians: on a shared machine whose speed drifts from minute to minute, the runs of one
 # round are minutes apart, not the tens of minutes of `all`.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -42,14 +42,17 @@ engine_run() {
       }'
 }
 
-# LAMMPS's whole-run cost on the same scene, as ../shared/peers/run_all.sh runs it (argument: ranks)
+# LAMMPS's cost on the same scene, as ../shared/peers/run_all.sh runs it (argument: ranks): us per
+# particle-step over the whole run and over segments A, B and C, on one line
 lammps_whole() {
   local pre="" log="out/settle_lammps_10k_np$1.log"
   [ "$1" -gt 1 ] && pre="mpirun --allow-run-as-root --bind-to core -np $1"
   (cd "$work/peers" &&
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 $pre lmp -in in.settle.lmp -var data out/settle_10k.data \
       -var lx 4.800000e-02 -var ly 3.000000e-02 -var s1 20000 -var s2 10000 -var s3 30000 -log "$log" > "$log.screen" 2>&1 &&
-    python parse_log.py "$log" LAMMPS-20220106 settle "$1" | awk '$1 == "TOTAL" { split($NF, f, "="); print f[2] }')
+    python parse_log.py "$log" LAMMPS-20220106 settle "$1" |
+      awk '{ split($NF, f, "=") } $1 == "TOTAL" { w = f[2] } $1 == "RESULT" { for (k = 2; k <= NF; k++) if ($k ~ /^segment=/) { split($k, g, "="); seg[g[2]] = f[2] } }
+           END { print w, seg[1], seg[2], seg[3] }')
 }
 
 if [ "$what" = rounds ]; then
@@ -61,8 +64,10 @@ if [ "$what" = rounds ]; then
   for r in $(seq 1 "$k"); do
     for t in 1 2; do
       l=$(lammps_whole "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
-      d=$(engine_run "$t" | awk '{ for (k = 2; k <= NF; k++) if ($k ~ /^whole=/) { split($k, f, "="); print f[2] } }')
-      echo "ROUND $r threads=$t dem=$d lammps=$l ratio=$(awk -v d="$d" -v l="$l" 'BEGIN { printf "%.3f", d / l }') at $(date -u +%H:%M:%S)" |
+      d=$(engine_run "$t" | awk '{ for (k = 2; k <= NF; k++) { split($k, f, "="); v[f[1]] = f[2] }; print v["whole"], v["A"], v["B"], v["C"] }')
+      # the whole run's ratio, then segments A, B and C's (where the engine gains or loses)
+      echo "$d $l" | awk -v r="$r" -v t="$t" -v at="$(date -u +%H:%M:%S)" '{
+          printf "ROUND %d threads=%d dem=%s lammps=%s ratio=%.3f segments=%.3f/%.3f/%.3f at %s\n", r, t, $1, $5, $1 / $5, $2 / $6, $3 / $7, $4 / $8, at }' |
         tee -a "$work/rounds.txt"
     done
   done
