@@ -831,12 +831,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 #[cfg(target_arch = "x86_64")]
                 let mut max = ss::Maxima8::default();
                 // where the four-wide kick runs between two steps (KickDrift, no force module),
-                // the sums below skip the particles with no candidate wall and no pair record
-                // (most of them: 70% of the settle scene's settled pile), flagged in `plain`,
-                // and the kick completes their sums (F = g m + block sum, T = 0 + block sum) in
-                // its registers ([`ss::kick4`]). Their `fs` and `ts` keep the block sums until
-                // the next pair pass clears them; the last step of a call (Kick) completes every
-                // particle's, which the next call's opening kick reads.
+                // the sums below skip the particles it kicks (a run's whole groups of four) that
+                // have no candidate wall and no pair record (most of them: 70% of the settle
+                // scene's settled pile), flagged in `plain`, and the kick completes their sums
+                // (F = g m + block sum, T = 0 + block sum) in its registers ([`ss::kick4`]).
+                // Their `fs` and `ts` keep the block sums until the next pair pass clears them;
+                // the last step of a call (Kick) completes every particle's, which the next
+                // call's opening kick reads.
                 #[cfg(target_arch = "x86_64")]
                 let lean = drift && kick_width == 4 && c.extra.is_none();
                 #[cfg(not(target_arch = "x86_64"))]
@@ -846,11 +847,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 // the kicks read the sums from the nearest cache
                 for s0 in (0..xs.len()).step_by(FINISH_RUN) {
                     let s1 = (s0 + FINISH_RUN).min(xs.len());
+                    let grouped = s0 + (s1 - s0) / 4 * 4; // the four-wide kick takes s0..grouped
                     for a in s0..s1 {
                         let i = c0 + a;
                         let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
                         let cross = nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize;
-                        if lean && g0 == g1 && cross.is_empty() {
+                        if lean && a < grouped && g0 == g1 && cross.is_empty() {
                             plain[a] = true;
                             continue;
                         }
@@ -955,13 +957,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     }
                     for a in a0..s1 {
                         let i = c0 + a;
-                        if lean && plain[a] {
-                            // the sums skipped above, as they would have made them
-                            let (mut fi, mut ti) = (c.gravity * c.mass[i], V3::zeros());
-                            fi += fs[a];
-                            ti += ts[a];
-                            (fs[a], ts[a]) = (fi, ti);
-                        }
                         let (fi, ti) = (fs[a], ts[a]);
                         if c.frozen.is_some_and(|f| f[i]) {
                             continue;

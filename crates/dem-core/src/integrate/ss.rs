@@ -343,7 +343,8 @@ pub unsafe fn kick4<const DRIFT: bool>(
         let ptr = |s: &[V3]| s.as_ptr().add(a) as *const f64;
         let mptr = |s: &mut [V3]| s.as_mut_ptr().add(a) as *mut f64;
         let hv = _mm256_set1_pd(h);
-        let hm = _mm256_div_pd(hv, _mm256_loadu_pd(mass.as_ptr().add(a)));
+        let m4 = _mm256_loadu_pd(mass.as_ptr().add(a));
+        let hm = _mm256_div_pd(hv, m4);
         let hi = _mm256_div_pd(hv, _mm256_loadu_pd(inertia.as_ptr().add(a)));
         let dtv = _mm256_set1_pd(dt);
         let (px, pv, pw, pvp, pwp) = (mptr(x), mptr(v), mptr(w), mptr(vp), mptr(wp));
@@ -351,16 +352,16 @@ pub unsafe fn kick4<const DRIFT: bool>(
         let abs = |q: __m256d| _mm256_andnot_pd(_mm256_set1_pd(-0.0), q);
         let mut small = 0xf;
         let (mut sv, mut sd) = ([_mm256_setzero_pd(); 3], [_mm256_setzero_pd(); 3]);
-        // with `plain`, all ones in the lanes of the flagged particles, and their masses
+        // with `plain`, all ones in the lanes of the flagged particles
         let flagged = plain.map(|(p, _)| {
             let bit = |k: usize| -(*p.get_unchecked(a + k) as i64);
-            (_mm256_castsi256_pd(_mm256_setr_epi64x(bit(0), bit(1), bit(2), bit(3))), _mm256_loadu_pd(mass.as_ptr().add(a)))
+            _mm256_castsi256_pd(_mm256_setr_epi64x(bit(0), bit(1), bit(2), bit(3)))
         });
         for r in 0..3 {
             let o = 4 * r;
             let (mut fr, mut tr) = (_mm256_loadu_pd(pf.add(o)), _mm256_loadu_pd(pt.add(o)));
-            if let Some((keep, m)) = flagged {
-                let whole = _mm256_add_pd(fr, _mm256_mul_pd(gs[r], spread(r, m)));
+            if let Some(keep) = flagged {
+                let whole = _mm256_add_pd(fr, _mm256_mul_pd(gs[r], spread(r, m4)));
                 fr = _mm256_blendv_pd(fr, whole, spread(r, keep));
                 tr = _mm256_add_pd(tr, _mm256_setzero_pd());
             }
