@@ -17,6 +17,7 @@
 //! limited by latency gains nearly 2x from the second thread even then, code limited by
 //! throughput little (docs/performance.md).
 
+use dem_suite::median;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -61,11 +62,6 @@ fn stream_over(len: usize, reps: usize) -> f64 {
     s
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 /// Seconds of `f` alone, and of two copies at once (the slower of the two).
 fn alone_and_paired(f: fn(usize) -> f64, reps: usize) -> (f64, f64) {
     let t0 = Instant::now();
@@ -91,8 +87,8 @@ fn main() {
     ];
     for (name, f, reps) in loops {
         let runs: Vec<(f64, f64)> = (0..5).map(|_| alone_and_paired(f, reps)).collect();
-        let one = median(runs.iter().map(|r| r.0).collect());
-        let two = median(runs.iter().map(|r| r.1).collect());
+        let one = median(&runs.iter().map(|r| r.0).collect::<Vec<_>>());
+        let two = median(&runs.iter().map(|r| r.1).collect::<Vec<_>>());
         let each: Vec<String> = runs.iter().map(|r| format!("{:.2}", r.1 / r.0)).collect();
         println!("{name}: one thread {:.1} ms, two at once {:.1} ms (medians), ratio per run {}", one * 1e3, two * 1e3, each.join(" "));
     }

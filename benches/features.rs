@@ -11,7 +11,7 @@
 //! better estimate of a loop's own cost) and writes docs/features.csv.
 //! Run: `cargo bench --bench features` (threads: `RAYON_NUM_THREADS`, default all cores).
 
-use dem_suite::{sim, v};
+use dem_suite::{median, sim, v};
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -59,10 +59,6 @@ fn main() {
             times[k].push(t0.elapsed().as_secs_f64() * 1e6 / (n as f64 * *steps as f64));
         }
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
     let base = min(&times[0]);
     let mut csv = String::new();
@@ -75,10 +71,10 @@ fn main() {
     let _ = writeln!(csv, "variant,us_per_particle_step_min,ratio_to_none_min,median,max");
     for (k, (name, text, _)) in variants.iter().enumerate() {
         let lo = min(&times[k]);
-        let m = median(&mut times[k]);
+        let (m, hi) = (median(&times[k]), times[k].iter().cloned().fold(f64::NEG_INFINITY, f64::max));
         let kernel = sim(text).kernel_name();
         println!("{name:36} min {lo:.4} us/particle-step  x{:.3}   median {m:.4}  ({kernel})", lo / base);
-        let _ = writeln!(csv, "{name},{lo:.5},{:.4},{m:.5},{:.5}", lo / base, times[k][times[k].len() - 1]);
+        let _ = writeln!(csv, "{name},{lo:.5},{:.4},{m:.5},{hi:.5}", lo / base);
     }
     std::fs::write(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs").join("features.csv"), csv).expect("write csv");
 }

@@ -8,12 +8,8 @@
 use dem_core::forces::self_gravity::{GravityConfig, Method, SelfGravity};
 use dem_core::rng::Rng;
 use dem_core::V3;
+use dem_suite::median;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
 
 /// (median seconds per evaluation, interactions per particle)
 fn time(method: Method, pos: &[V3], mass: &[f64], reps: usize) -> (f64, f64) {
@@ -26,7 +22,7 @@ fn time(method: Method, pos: &[V3], mass: &[f64], reps: usize) -> (f64, f64) {
         g.add_forces(pos, mass, &skip, &mut f);
         t.push(t0.elapsed().as_secs_f64());
     }
-    (median(t), g.interactions as f64 / pos.len() as f64)
+    (median(&t), g.interactions as f64 / pos.len() as f64)
 }
 
 fn main() {

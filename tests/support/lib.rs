@@ -18,6 +18,13 @@ pub fn bits(s: &Simulation) -> Vec<u64> {
     p.pos.iter().chain(&p.vel).chain(&p.omega).flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect()
 }
 
+/// The median of some measurements (the upper of the two middle ones for an even count).
+pub fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 /// Formats a vector for TOML.
 pub fn v(x: V3) -> String {
     format!("[{:e}, {:e}, {:e}]", x[0], x[1], x[2])
