@@ -9,8 +9,9 @@
 #          benches/peers.sh rounds [K]             (default K = 3)
 # `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
 # thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios (the
-# whole run's, and segments A/B/C's) and the whole run's medians: on a shared machine whose speed drifts from minute to minute, the runs of one
-# round are minutes apart, not the tens of minutes of `all`.
+# whole run's, and segments A/B/C's) and the whole run's medians: on a shared machine whose speed
+# drifts from minute to minute, the runs of one round are minutes apart, not the tens of minutes
+# of `all`.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 peers="$root/../shared/peers"
@@ -44,7 +45,7 @@ engine_run() {
 
 # LAMMPS's cost on the same scene, as ../shared/peers/run_all.sh runs it (argument: ranks): us per
 # particle-step over the whole run and over segments A, B and C, on one line
-lammps_whole() {
+lammps_costs() {
   local pre="" log="out/settle_lammps_10k_np$1.log"
   [ "$1" -gt 1 ] && pre="mpirun --allow-run-as-root --bind-to core -np $1"
   (cd "$work/peers" &&
@@ -63,7 +64,7 @@ if [ "$what" = rounds ]; then
   : > "$work/rounds.txt"
   for r in $(seq 1 "$k"); do
     for t in 1 2; do
-      l=$(lammps_whole "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
+      l=$(lammps_costs "$t") || { echo "error: LAMMPS failed on $t rank(s); see $work/peers/out/settle_lammps_10k_np$t.log.screen" >&2; exit 1; }
       d=$(engine_run "$t" | awk '{ for (k = 2; k <= NF; k++) { split($k, f, "="); v[f[1]] = f[2] }; print v["whole"], v["A"], v["B"], v["C"] }')
       # the whole run's ratio, then segments A, B and C's (where the engine gains or loses)
       echo "$d $l" | awk -v r="$r" -v t="$t" -v at="$(date -u +%H:%M:%S)" '{
