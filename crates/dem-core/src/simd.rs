@@ -173,9 +173,12 @@ pub(crate) unsafe fn all_below8(a: __m128i, b: __m128i, n: usize) -> bool {
 }
 
 /// The 3-vectors at `p[3 idx[k]..3 idx[k] + 3]` for k = 0..4, as registers of their x, y and z
-/// components: four row loads (masked to three numbers, so the last vector of an array reads
-/// nothing past it) and a 4 x 4 transpose. On AMD's Zen 3 this is much cheaper than three
-/// hardware gathers.
+/// components: the transpose done by the loads, with no permutation across the registers'
+/// 128-bit halves. Vectors 0 and 2 (and 1 and 3) share a register, one in each half, x and y
+/// loaded as a pair and z alone (so the last vector of an array reads nothing past it); one
+/// unpack per component then interleaves them. On AMD's Zen 3 this is much cheaper than three
+/// hardware gathers, and on Zen 1, where a permutation across the halves (`vperm2f128`) is
+/// eight operations, than a 4 x 4 transpose of row loads.
 ///
 /// # Safety
 /// The machine has AVX2; every `p[3 idx[k] + c]`, c < 3, lies within one allocation.
@@ -183,20 +186,21 @@ pub(crate) unsafe fn all_below8(a: __m128i, b: __m128i, n: usize) -> bool {
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(crate) unsafe fn rows4(p: *const f64, idx: [u32; 4]) -> [__m256d; 3] {
-    // SAFETY: each load reads the three numbers of one vector (the caller's promise)
+    // SAFETY: each load reads numbers of one vector (the caller's promise)
     unsafe {
-        let m = _mm256_setr_epi64x(-1, -1, -1, 0);
-        let row = |k: usize| _mm256_maskload_pd(p.add(3 * idx[k] as usize), m);
-        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1)); // x0 x1 z0 z1 | y0 y1 0 0
-        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
-        [_mm256_permute2f128_pd::<0x20>(t0, t2), _mm256_permute2f128_pd::<0x20>(t1, t3), _mm256_permute2f128_pd::<0x31>(t0, t2)]
+        let v = |k: usize| p.add(3 * idx[k] as usize);
+        let pair = |a: usize, b: usize, c: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(v(a).add(c))), _mm_loadu_pd(v(b).add(c)));
+        let single = |a: usize, b: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_load_sd(v(a).add(2))), _mm_load_sd(v(b).add(2)));
+        let (xy02, xy13) = (pair(0, 2, 0), pair(1, 3, 0)); // x0 y0 | x2 y2, x1 y1 | x3 y3
+        let (z02, z13) = (single(0, 2), single(1, 3)); // z0 0 | z2 0, z1 0 | z3 0
+        [_mm256_unpacklo_pd(xy02, xy13), _mm256_unpackhi_pd(xy02, xy13), _mm256_unpacklo_pd(z02, z13)]
     }
 }
 
 /// The records `p[4 idx[k]..4 idx[k] + 4]` (k = 0..4) of four numbers each, 32-byte aligned,
-/// as four registers of one number each: `[x, y, z, w]` of the four records, by four aligned
-/// loads and a transpose.
+/// as four registers of one number each: `[x, y, z, w]` of the four records, transposed by the
+/// loads as in [`rows4`] (records 0 and 2, and 1 and 3, in the halves of a register; half
+/// records loaded; one unpack per number).
 ///
 /// # Safety
 /// The machine has AVX2; `p` is 32-byte aligned and every record lies within one allocation.
@@ -204,17 +208,17 @@ pub(crate) unsafe fn rows4(p: *const f64, idx: [u32; 4]) -> [__m256d; 3] {
 #[target_feature(enable = "avx2")]
 #[inline]
 pub(crate) unsafe fn columns4(p: *const f64, idx: [u32; 4]) -> [__m256d; 4] {
-    // SAFETY: each load reads one aligned record (the caller's promise)
+    // SAFETY: each load reads half of one aligned record (the caller's promise)
     unsafe {
-        let row = |k: usize| _mm256_load_pd(p.add(4 * idx[k] as usize));
-        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
-        let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1)); // x0 x1 z0 z1 | y0 y1 w0 w1
-        let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+        let half = |k: usize, h: usize| _mm_load_pd(p.add(4 * idx[k] as usize + 2 * h));
+        let pair = |a: usize, b: usize, h: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(half(a, h)), half(b, h));
+        let (xy02, xy13) = (pair(0, 2, 0), pair(1, 3, 0)); // x0 y0 | x2 y2, x1 y1 | x3 y3
+        let (zw02, zw13) = (pair(0, 2, 1), pair(1, 3, 1)); // z0 w0 | z2 w2, z1 w1 | z3 w3
         [
-            _mm256_permute2f128_pd::<0x20>(t0, t2),
-            _mm256_permute2f128_pd::<0x20>(t1, t3),
-            _mm256_permute2f128_pd::<0x31>(t0, t2),
-            _mm256_permute2f128_pd::<0x31>(t1, t3),
+            _mm256_unpacklo_pd(xy02, xy13),
+            _mm256_unpackhi_pd(xy02, xy13),
+            _mm256_unpacklo_pd(zw02, zw13),
+            _mm256_unpackhi_pd(zw02, zw13),
         ]
     }
 }
