@@ -28,18 +28,40 @@ sys.path.insert(0, str(ROOT / "scripts"))
 import model_atmosphere  # noqa: E402
 
 
-def run(scene, out):
-    subprocess.run([str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--set", "simulation.duration=50"], check=True)
-    return out / (Path(scene).stem + ".h5")
+def hybrid_scene(substeps):
+    """The atmosphere scene under the hybrid integrator, with a soft spring of k_N = 25 N/m."""
+    text = (ROOT / "scenes" / "model-atmosphere.toml").read_text()
+    text = text.replace('integrator = "hard"', f'integrator = "hybrid"\ndt-fraction = 0.05\nhybrid-substeps = {str(substeps).lower()}')
+    text = "\n".join('dt = "auto"' if line.startswith("dt = ") else line for line in text.splitlines()) + "\n"
+    text = text.replace("restitution = 1.0", "restitution = 1.0\nstiffness = 25.0")
+    assert text.count("stiffness = 25.0") == 3 and 'dt = "auto"' in text
+    return text
 
 
 @pytest.fixture(scope="module")
-def hard_run(tmp_path_factory):
-    return run(ROOT / "scenes" / "model-atmosphere.toml", tmp_path_factory.mktemp("atm"))
+def runs(tmp_path_factory):
+    """The hard-sphere run and the two hybrid ones (keys "hard", False, True: hybrid-substeps),
+    50 simulated seconds each, started at once: each is mostly serial (the event-driven drift), so
+    the three share the machine's cores instead of running one after another."""
+    d = tmp_path_factory.mktemp("atm")
+    scenes = {"hard": ROOT / "scenes" / "model-atmosphere.toml"}
+    for substeps in (False, True):
+        scenes[substeps] = d / f"atm-hybrid-{str(substeps).lower()}.toml"
+        scenes[substeps].write_text(hybrid_scene(substeps))
+    procs = {}
+    for key, scene in scenes.items():
+        out = d / f"out-{key}"
+        cmd = [str(CLI), "run", str(scene), "--out", str(out), "--quiet", "--set", "simulation.duration=50"]
+        log = d / f"err-{key}.txt"
+        with open(log, "w") as f:
+            procs[key] = (subprocess.Popen(cmd, stderr=f), log, out / (Path(scene).stem + ".h5"))
+    for key, (p, log, _) in procs.items():
+        assert p.wait() == 0, f"the {key} run failed: {log.read_text()}"
+    return {key: h5 for key, (_, _, h5) in procs.items()}
 
 
-def test_scale_heights_match_the_isothermal_atmosphere(hard_run, tmp_path):
-    h5 = hard_run
+def test_scale_heights_match_the_isothermal_atmosphere(runs, tmp_path):
+    h5 = runs["hard"]
     rows, kT, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
     assert frames >= 900
     assert drift < 1e-10, f"total energy drift {drift:.2e}"
@@ -57,16 +79,9 @@ def test_scale_heights_match_the_isothermal_atmosphere(hard_run, tmp_path):
 
 
 @pytest.mark.parametrize("substeps", [False, True])
-def test_hybrid_matches_the_hard_sphere_atmosphere(hard_run, tmp_path, substeps):
-    text = (ROOT / "scenes" / "model-atmosphere.toml").read_text()
-    text = text.replace('integrator = "hard"', f'integrator = "hybrid"\ndt-fraction = 0.05\nhybrid-substeps = {str(substeps).lower()}')
-    text = "\n".join('dt = "auto"' if line.startswith("dt = ") else line for line in text.splitlines()) + "\n"
-    text = text.replace("restitution = 1.0", "restitution = 1.0\nstiffness = 25.0")
-    assert text.count("stiffness = 25.0") == 3 and 'dt = "auto"' in text
-    scene = tmp_path / "atm-hybrid.toml"
-    scene.write_text(text)
-    h5 = run(scene, tmp_path / "out")
-    hard, _, _, _ = model_atmosphere.analyse(str(hard_run), t_eq=5.0)
+def test_hybrid_matches_the_hard_sphere_atmosphere(runs, substeps):
+    h5 = runs[substeps]
+    hard, _, _, _ = model_atmosphere.analyse(str(runs["hard"]), t_eq=5.0)
     hyb, _, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
     assert frames >= 900
     assert drift < 1e-3, f"hybrid energy drift {drift:.2e}"
