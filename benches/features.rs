@@ -60,6 +60,7 @@ fn main() {
         }
     }
     let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let max = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let base = min(&times[0]);
     let mut csv = String::new();
     let host = std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim().to_string();
@@ -71,7 +72,7 @@ fn main() {
     let _ = writeln!(csv, "variant,us_per_particle_step_min,ratio_to_none_min,median,max");
     for (k, (name, text, _)) in variants.iter().enumerate() {
         let lo = min(&times[k]);
-        let (m, hi) = (median(&times[k]), times[k].iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+        let (m, hi) = (median(&times[k]), max(&times[k]));
         let kernel = sim(text).kernel_name();
         println!("{name:36} min {lo:.4} us/particle-step  x{:.3}   median {m:.4}  ({kernel})", lo / base);
         let _ = writeln!(csv, "{name},{lo:.5},{:.4},{m:.5},{hi:.5}", lo / base);

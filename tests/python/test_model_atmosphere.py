@@ -55,14 +55,21 @@ def runs(tmp_path_factory):
         log = d / f"err-{key}.txt"
         with open(log, "w") as f:
             procs[key] = (subprocess.Popen(cmd, stderr=f), log, out / (Path(scene).stem + ".h5"))
-    for key, (p, log, _) in procs.items():
-        assert p.wait() == 0, f"the {key} run failed: {log.read_text()}"
+    codes = {key: p.wait() for key, (p, _, _) in procs.items()}  # all three end before any check
+    for key, (_, log, _) in procs.items():
+        assert codes[key] == 0, f"the {key} run failed: {log.read_text()}"
     return {key: h5 for key, (_, _, h5) in procs.items()}
 
 
-def test_scale_heights_match_the_isothermal_atmosphere(runs, tmp_path):
+@pytest.fixture(scope="module")
+def hard(runs):
+    """The hard-sphere run's analysis, once for the module's tests: (rows, kT, drift, frames)."""
+    return model_atmosphere.analyse(str(runs["hard"]), t_eq=5.0)
+
+
+def test_scale_heights_match_the_isothermal_atmosphere(runs, hard, tmp_path):
     h5 = runs["hard"]
-    rows, kT, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
+    rows, kT, drift, frames = hard
     assert frames >= 900
     assert drift < 1e-10, f"total energy drift {drift:.2e}"
     assert len(rows) == 3
@@ -79,13 +86,12 @@ def test_scale_heights_match_the_isothermal_atmosphere(runs, tmp_path):
 
 
 @pytest.mark.parametrize("substeps", [False, True])
-def test_hybrid_matches_the_hard_sphere_atmosphere(runs, substeps):
+def test_hybrid_matches_the_hard_sphere_atmosphere(runs, hard, substeps):
     h5 = runs[substeps]
-    hard, _, _, _ = model_atmosphere.analyse(str(runs["hard"]), t_eq=5.0)
     hyb, _, drift, frames = model_atmosphere.analyse(str(h5), t_eq=5.0)
     assert frames >= 900
     assert drift < 1e-3, f"hybrid energy drift {drift:.2e}"
-    for a, b in zip(sorted(hard, key=lambda r: r["mass"]), sorted(hyb, key=lambda r: r["mass"])):
+    for a, b in zip(sorted(hard[0], key=lambda r: r["mass"]), sorted(hyb, key=lambda r: r["mass"])):
         assert abs(a["mass"] / b["mass"] - 1) < 1e-12
         vs_hard = b["h_fit"] / a["h_fit"] - 1.0
         vs_theory = b["h_fit"] / b["h_theory"] - 1.0

@@ -189,9 +189,9 @@ pub(crate) unsafe fn rows4(p: *const f64, idx: [u32; 4]) -> [__m256d; 3] {
     // SAFETY: each load reads numbers of one vector (the caller's promise)
     unsafe {
         let v = |k: usize| p.add(3 * idx[k] as usize);
-        let pair = |a: usize, b: usize, c: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(v(a).add(c))), _mm_loadu_pd(v(b).add(c)));
-        let single = |a: usize, b: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_load_sd(v(a).add(2))), _mm_load_sd(v(b).add(2)));
-        let (xy02, xy13) = (pair(0, 2, 0), pair(1, 3, 0)); // x0 y0 | x2 y2, x1 y1 | x3 y3
+        let pair = |a: usize, b: usize| _mm256_set_m128d(_mm_loadu_pd(v(b)), _mm_loadu_pd(v(a)));
+        let single = |a: usize, b: usize| _mm256_set_m128d(_mm_load_sd(v(b).add(2)), _mm_load_sd(v(a).add(2)));
+        let (xy02, xy13) = (pair(0, 2), pair(1, 3)); // x0 y0 | x2 y2, x1 y1 | x3 y3
         let (z02, z13) = (single(0, 2), single(1, 3)); // z0 0 | z2 0, z1 0 | z3 0
         [_mm256_unpacklo_pd(xy02, xy13), _mm256_unpackhi_pd(xy02, xy13), _mm256_unpacklo_pd(z02, z13)]
     }
@@ -211,7 +211,7 @@ pub(crate) unsafe fn columns4(p: *const f64, idx: [u32; 4]) -> [__m256d; 4] {
     // SAFETY: each load reads half of one aligned record (the caller's promise)
     unsafe {
         let half = |k: usize, h: usize| _mm_load_pd(p.add(4 * idx[k] as usize + 2 * h));
-        let pair = |a: usize, b: usize, h: usize| _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(half(a, h)), half(b, h));
+        let pair = |a: usize, b: usize, h: usize| _mm256_set_m128d(half(b, h), half(a, h));
         let (xy02, xy13) = (pair(0, 2, 0), pair(1, 3, 0)); // x0 y0 | x2 y2, x1 y1 | x3 y3
         let (zw02, zw13) = (pair(0, 2, 1), pair(1, 3, 1)); // z0 w0 | z2 w2, z1 w1 | z3 w3
         [
