@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Two builds of dem-cli side by side on the settle scene's packed pile: segment C's first 6,000
+# steps (30,000-36,000 of ../shared/peers/scenes.md's scene, N = 10^4), resumed from one checkpoint,
+# both binaries at once on one thread each, the launch order swapped every other run. Checks that
+# the two wrote bit-identical output (every dataset of the HDF5 file), then prints each run's
+# ratios, new over base, of the stepping time, the pair pass, the particle pass, and the pair pass
+# over the particle pass; and their medians.
+#
+# On a shared machine the two vCPUs differ by several percent from minute to minute (one binary
+# run alone, one after another on one pinned vCPU, varied by 18% on a two-core Zen 1), so only
+# runs at once compare. For a change confined to one pass, that pass over the other cancels most
+# of the difference between the vCPUs: eight runs of a change that did nothing gave 0.990-1.027.
+#
+#   usage: benches/ab.sh BASE NEW [RUNS]     (two dem-cli binaries; default 6 runs)
+# e.g. the working tree against its last commit:
+#   git stash && cargo build --release -p dem-cli && cp target/release/dem-cli /tmp/dem-base
+#   git stash pop && cargo build --release -p dem-cli && benches/ab.sh /tmp/dem-base target/release/dem-cli
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+if [ $# -lt 2 ]; then
+  echo "usage: $0 BASE NEW [RUNS]  (two dem-cli binaries)" >&2
+  exit 2
+fi
+base="$(realpath "$1")" new="$(realpath "$2")" runs="${3:-6}"
+for b in "$base" "$new"; do
+  [ -x "$b" ] || { echo "$0: $b is not an executable (a dem-cli binary)" >&2; exit 2; }
+done
+work="${AB_WORK:-/tmp/dem-ab}"
+mkdir -p "$work"
+source "$root/scripts/env.sh"
+if [ ! -f "$work/segc.toml" ]; then
+  python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/segc.toml"
+  # the first 36 ms, a checkpoint at 30 ms; frames every 10 ms
+  sed -i -e 's/^duration = 0.06$/duration = 0.036/' -e 's/^interval = 0.06$/interval = 0.01\ncheckpoint-interval = 0.03/' "$work/segc.toml"
+  grep -q '^checkpoint-interval = 0.03$' "$work/segc.toml" || { echo "$0: could not set up $work/segc.toml" >&2; exit 1; }
+fi
+if [ ! -f "$work/ck30/segc.ckpt" ]; then
+  echo "the first 36,000 steps, once, for the checkpoint at 30,000 (under a minute on a two-core Zen 1)..." >&2
+  rm -rf "$work/ck30.tmp"
+  "$base" run "$work/segc.toml" --threads 1 --quiet --out "$work/ck30.tmp" # its checkpoint: step 30,000
+  mv "$work/ck30.tmp" "$work/ck30"
+fi
+
+one() { # $1 binary, $2 output name: resumes segment C, prints its last TIMING line
+  rm -rf "$work/$2" && cp -r "$work/ck30" "$work/$2"
+  "$1" run "$work/segc.toml" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
+}
+for r in $(seq "$runs"); do
+  if [ $((r % 2)) = 1 ]; then
+    one "$base" base >"$work/t-base" & one "$new" new >"$work/t-new" & wait
+  else
+    one "$new" new >"$work/t-new" & one "$base" base >"$work/t-base" & wait
+  fi
+  python - "$work" "$r" <<'EOF'
+import sys, h5py, numpy as np
+work, r = sys.argv[1], sys.argv[2]
+a, b = h5py.File(f"{work}/base/segc.h5", "r"), h5py.File(f"{work}/new/segc.h5", "r")
+names = []
+a.visititems(lambda k, v: names.append(k) if isinstance(v, h5py.Dataset) else None)
+differ = [k for k in names if k not in b or np.asarray(a[k][()]).tobytes() != np.asarray(b[k][()]).tobytes()]
+if differ:
+    sys.exit(f"run {r}: {len(differ)} of {len(names)} datasets differ, e.g. {differ[0]}: not the same results")
+def timing(name):
+    line = open(f"{work}/t-{name}").read().split()
+    return {k: float(v) for k, v in (f.split("=") for f in line[1:])}
+tb, tn = timing("base"), timing("new")
+s, p, q = (tn[k] / tb[k] for k in ("stepping_s", "pairs_s", "particles_s"))
+print(f"RUN {r} stepping {s:.3f} pairs {p:.3f} particles {q:.3f} pairs/particles {p / q:.3f} ({len(names)} datasets identical)")
+EOF
+done | tee "$work/runs.txt"
+python - "$work/runs.txt" <<'EOF'
+import sys, statistics
+rows = [l.split() for l in open(sys.argv[1]) if l.startswith("RUN")]
+cols = {name: [float(r[k]) for r in rows] for k, name in ((3, "stepping"), (5, "pairs"), (7, "particles"), (9, "pairs/particles"))}
+print("MEDIAN " + " ".join(f"{k} {statistics.median(v):.3f}" for k, v in cols.items()))
+EOF
