@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Two builds of dem-cli side by side on the settle scene's packed pile: segment C's first 6,000
-# steps (30,000-36,000 of ../shared/peers/scenes.md's scene, N = 10^4), resumed from one checkpoint,
-# both binaries at once on one thread each, the launch order swapped every other run. Checks that
+# steps (30,000-36,000 of ../shared/peers/scenes.md's scene, N = 10^4) or, with AB_SEGMENT=D, its
+# last 6,000 (54,000-60,000) or, with AB_SEGMENT=B, steps 22,000-28,000, resumed from one checkpoint, both binaries at once on one thread each, the launch order swapped every other run. Checks that
 # the two wrote bit-identical output (every dataset of the HDF5 file), then prints each run's
 # ratios, new over base, of the stepping time, the pair pass, the particle pass, and the pair pass
 # over the particle pass; and their medians.
@@ -11,7 +11,7 @@
 # runs at once compare. For a change confined to one pass, that pass over the other cancels most
 # of the difference between the vCPUs: eight runs of a change that did nothing gave 0.990-1.027.
 #
-#   usage: benches/ab.sh BASE NEW [RUNS]     (two dem-cli binaries; default 6 runs)
+#   usage: [AB_SEGMENT=B|C|D] benches/ab.sh BASE NEW [RUNS]     (two dem-cli binaries; default 6 runs)
 # e.g. the working tree against its last commit:
 #   git stash && cargo build --release -p dem-cli && cp target/release/dem-cli /tmp/dem-base
 #   git stash pop && cargo build --release -p dem-cli && benches/ab.sh /tmp/dem-base target/release/dem-cli
@@ -28,22 +28,31 @@ done
 work="${AB_WORK:-/tmp/dem-ab}"
 mkdir -p "$work"
 source "$root/scripts/env.sh"
-if [ ! -f "$work/segc.toml" ]; then
-  python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/segc.toml"
-  # the first 36 ms, a checkpoint at 30 ms; frames every 10 ms
-  sed -i -e 's/^duration = 0.06$/duration = 0.036/' -e 's/^interval = 0.06$/interval = 0.01\ncheckpoint-interval = 0.03/' "$work/segc.toml"
-  grep -q '^checkpoint-interval = 0.03$' "$work/segc.toml" || { echo "$0: could not set up $work/segc.toml" >&2; exit 1; }
+# the segment: C (default) the start of the packed segment, D its end, where the pile holds three
+# times as many contacts and the contact arithmetic leads the profile; B the pile forming under
+# the last grains' impacts
+case "${AB_SEGMENT:-C}" in
+  B) seg=segb from=0.022 to=0.028 ck=ck22 steps="22,000-28,000" ;;
+  C) seg=segc from=0.03 to=0.036 ck=ck30 steps="30,000-36,000" ;;
+  D) seg=segd from=0.054 to=0.06 ck=ck54 steps="54,000-60,000" ;;
+  *) echo "$0: AB_SEGMENT is B (steps 22,000-28,000), C (30,000-36,000) or D (54,000-60,000), not ${AB_SEGMENT}" >&2; exit 2 ;;
+esac
+if [ ! -f "$work/$seg.toml" ]; then
+  python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/$seg.toml"
+  # up to the segment's end, a checkpoint at its start; frames every 10 ms
+  sed -i -e "s/^duration = 0.06$/duration = $to/" -e "s/^interval = 0.06$/interval = 0.01\ncheckpoint-interval = $from/" "$work/$seg.toml"
+  grep -q "^checkpoint-interval = $from\$" "$work/$seg.toml" || { echo "$0: could not set up $work/$seg.toml" >&2; exit 1; }
 fi
-if [ ! -f "$work/ck30/segc.ckpt" ]; then
-  echo "the first 36,000 steps, once, for the checkpoint at 30,000 (under a minute on a two-core Zen 1)..." >&2
-  rm -rf "$work/ck30.tmp"
-  "$base" run "$work/segc.toml" --threads 1 --quiet --out "$work/ck30.tmp" # its checkpoint: step 30,000
-  mv "$work/ck30.tmp" "$work/ck30"
+if [ ! -f "$work/$ck/$seg.ckpt" ]; then
+  echo "the scene up to segment $steps, once, for the checkpoint at its start (a minute or two on a two-core Zen 1)..." >&2
+  rm -rf "$work/$ck.tmp"
+  "$base" run "$work/$seg.toml" --threads 1 --quiet --out "$work/$ck.tmp" # its checkpoint: the segment's start
+  mv "$work/$ck.tmp" "$work/$ck"
 fi
 
 one() { # $1 binary, $2 output name: resumes segment C, prints its last TIMING line
-  rm -rf "$work/$2" && cp -r "$work/ck30" "$work/$2"
-  "$1" run "$work/segc.toml" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
+  rm -rf "$work/$2" && cp -r "$work/$ck" "$work/$2"
+  "$1" run "$work/$seg.toml" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
 for r in $(seq "$runs"); do
   if [ $((r % 2)) = 1 ]; then
@@ -51,10 +60,10 @@ for r in $(seq "$runs"); do
   else
     one "$new" new >"$work/t-new" & one "$base" base >"$work/t-base" & wait
   fi
-  python - "$work" "$r" <<'EOF'
+  python - "$work" "$r" "$seg" <<'EOF'
 import sys, h5py, numpy as np
-work, r = sys.argv[1], sys.argv[2]
-a, b = h5py.File(f"{work}/base/segc.h5", "r"), h5py.File(f"{work}/new/segc.h5", "r")
+work, r, seg = sys.argv[1], sys.argv[2], sys.argv[3]
+a, b = h5py.File(f"{work}/base/{seg}.h5", "r"), h5py.File(f"{work}/new/{seg}.h5", "r")
 names = []
 a.visititems(lambda k, v: names.append(k) if isinstance(v, h5py.Dataset) else None)
 differ = [k for k in names if k not in b or np.asarray(a[k][()]).tobytes() != np.asarray(b[k][()]).tobytes()]
