@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Two builds of dem-cli side by side on the settle scene's packed pile: segment C's first 6,000
-# steps (30,000-36,000 of ../shared/peers/scenes.md's scene, N = 10^4) or, with AB_SEGMENT=D, its
-# last 6,000 (54,000-60,000) or, with AB_SEGMENT=B, steps 22,000-28,000, resumed from one checkpoint, both binaries at once on one thread each, the launch order swapped every other run. Checks that
-# the two wrote bit-identical output (every dataset of the HDF5 file), then prints each run's
-# ratios, new over base, of the stepping time, the pair pass, the particle pass, and the pair pass
-# over the particle pass; and their medians.
+# Two builds of dem-cli side by side on 6,000 steps of the settle scene (../shared/peers/scenes.md,
+# N = 10^4): segment C's first (steps 30,000-36,000), or with AB_SEGMENT=D its last (54,000-60,000),
+# or with AB_SEGMENT=B steps 22,000-28,000; resumed from one checkpoint, both binaries at once on
+# one thread each, the launch order swapped every other run. Checks that the two wrote
+# bit-identical output (every dataset of the HDF5 file), then prints each run's ratios, new over
+# base, of the stepping time, the pair pass, the particle pass, and the pair pass over the
+# particle pass; and their medians.
 #
 # On a shared machine the two vCPUs differ by several percent from minute to minute (one binary
 # run alone, one after another on one pinned vCPU, varied by 18% on a two-core Zen 1), so only
@@ -50,7 +51,7 @@ if [ ! -f "$work/$ck/$seg.ckpt" ]; then
   mv "$work/$ck.tmp" "$work/$ck"
 fi
 
-one() { # $1 binary, $2 output name: resumes segment C, prints its last TIMING line
+one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING line
   rm -rf "$work/$2" && cp -r "$work/$ck" "$work/$2"
   "$1" run "$work/$seg.toml" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
