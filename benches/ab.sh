@@ -33,27 +33,26 @@ source "$root/scripts/env.sh"
 # times as many contacts and the contact arithmetic leads the profile; B the pile forming under
 # the last grains' impacts
 case "${AB_SEGMENT:-C}" in
-  B) seg=segb from=0.022 to=0.028 ck=ck22 steps="22,000-28,000" ;;
-  C) seg=segc from=0.03 to=0.036 ck=ck30 steps="30,000-36,000" ;;
-  D) seg=segd from=0.054 to=0.06 ck=ck54 steps="54,000-60,000" ;;
+  B) from=0.022 to=0.028 steps="22,000-28,000" ;;
+  C) from=0.03 to=0.036 steps="30,000-36,000" ;;
+  D) from=0.054 to=0.06 steps="54,000-60,000" ;;
   *) echo "$0: AB_SEGMENT is B (steps 22,000-28,000), C (30,000-36,000) or D (54,000-60,000), not ${AB_SEGMENT}" >&2; exit 2 ;;
 esac
-if [ ! -f "$work/$seg.toml" ]; then
-  python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/$seg.toml"
-  # up to the segment's end, a checkpoint at its start; frames every 10 ms
-  sed -i -e "s/^duration = 0.06$/duration = $to/" -e "s/^interval = 0.06$/interval = 0.01\ncheckpoint-interval = $from/" "$work/$seg.toml"
-  grep -q "^checkpoint-interval = $from\$" "$work/$seg.toml" || { echo "$0: could not set up $work/$seg.toml" >&2; exit 1; }
-fi
-if [ ! -f "$work/$ck/$seg.ckpt" ]; then
+[ -f "$work/settle.toml" ] || python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/settle.toml"
+# the scene up to the segment's end, a checkpoint at its start, frames every 10 ms: the same
+# overrides for the run that makes the checkpoint and the runs that resume from it
+sets=(--set "simulation.duration=$to" --set output.interval=0.01 --set "output.checkpoint-interval=$from")
+ck="ck-${AB_SEGMENT:-C}"
+if [ ! -f "$work/$ck/settle.ckpt" ]; then
   echo "the scene up to segment $steps, once, for the checkpoint at its start (a minute or two on a two-core Zen 1)..." >&2
   rm -rf "$work/$ck.tmp"
-  "$base" run "$work/$seg.toml" --threads 1 --quiet --out "$work/$ck.tmp" # its checkpoint: the segment's start
+  "$base" run "$work/settle.toml" "${sets[@]}" --threads 1 --quiet --out "$work/$ck.tmp"
   mv "$work/$ck.tmp" "$work/$ck"
 fi
 
 one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING line
   rm -rf "$work/$2" && cp -r "$work/$ck" "$work/$2"
-  "$1" run "$work/$seg.toml" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
+  "$1" run "$work/settle.toml" "${sets[@]}" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
 for r in $(seq "$runs"); do
   if [ $((r % 2)) = 1 ]; then
@@ -61,10 +60,10 @@ for r in $(seq "$runs"); do
   else
     one "$new" new >"$work/t-new" & one "$base" base >"$work/t-base" & wait
   fi
-  python - "$work" "$r" "$seg" <<'EOF'
+  python - "$work" "$r" <<'EOF'
 import sys, h5py, numpy as np
-work, r, seg = sys.argv[1], sys.argv[2], sys.argv[3]
-a, b = h5py.File(f"{work}/base/{seg}.h5", "r"), h5py.File(f"{work}/new/{seg}.h5", "r")
+work, r = sys.argv[1], sys.argv[2]
+a, b = h5py.File(f"{work}/base/settle.h5", "r"), h5py.File(f"{work}/new/settle.h5", "r")
 names = []
 a.visititems(lambda k, v: names.append(k) if isinstance(v, h5py.Dataset) else None)
 differ = [k for k in names if k not in b or np.asarray(a[k][()]).tobytes() != np.asarray(b[k][()]).tobytes()]
