@@ -8,11 +8,16 @@
 # particle pass; and their medians.
 #
 # On a shared machine the two vCPUs differ by several percent from minute to minute (one binary
-# run alone, one after another on one pinned vCPU, varied by 18% on a two-core Zen 1), so only
-# runs at once compare. For a change confined to one pass, that pass over the other cancels most
-# of the difference between the vCPUs: eight runs of a change that did nothing gave 0.990-1.027.
+# run alone, one after another on one pinned vCPU, varied by 18% on a two-core Zen 1), so there
+# only runs at once compare. For a change confined to one pass, that pass over the other cancels
+# most of the difference between the vCPUs: eight runs of a change that did nothing gave
+# 0.990-1.027. Some machines are the other way round: on the Zen 3 of 2026-12-24 runs at once
+# gave 0.86-1.14 for one pair of binaries, while the same binary run alone in turn kept its pair
+# pass within 1.5% (3.18-3.23 s in segment D). AB_MODE=turns runs the two alone, one after the
+# other (the order swapped every other run); try both on a new machine, base against base.
 #
-#   usage: [AB_SEGMENT=B|C|D] benches/ab.sh BASE NEW [RUNS]     (two dem-cli binaries; default 6 runs)
+#   usage: [AB_SEGMENT=B|C|D] [AB_MODE=turns] benches/ab.sh BASE NEW [RUNS]
+#          (two dem-cli binaries; default 6 runs)
 # e.g. the working tree against its last commit:
 #   git stash && cargo build --release -p dem-cli && cp target/release/dem-cli /tmp/dem-base
 #   git stash pop && cargo build --release -p dem-cli && benches/ab.sh /tmp/dem-base target/release/dem-cli
@@ -38,6 +43,10 @@ case "${AB_SEGMENT:-C}" in
   D) from=0.054 to=0.06 steps="54,000-60,000" ;;
   *) echo "$0: AB_SEGMENT is B (steps 22,000-28,000), C (30,000-36,000) or D (54,000-60,000), not ${AB_SEGMENT}" >&2; exit 2 ;;
 esac
+case "${AB_MODE:-}" in
+  "" | turns) ;;
+  *) echo "$0: AB_MODE is turns (the two binaries alone, one after the other) or unset (both at once), not ${AB_MODE}" >&2; exit 2 ;;
+esac
 [ -f "$work/settle.toml" ] || python "$root/../shared/peers/gen_settle_toml.py" 40 25 10 "$work/settle.toml"
 # the scene up to the segment's end, a checkpoint at its start, frames every 10 ms: the same
 # overrides for the run that makes the checkpoint and the runs that resume from it
@@ -55,7 +64,13 @@ one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING
   "$1" run "$work/settle.toml" "${sets[@]}" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
 for r in $(seq "$runs"); do
-  if [ $((r % 2)) = 1 ]; then
+  if [ "${AB_MODE:-}" = turns ]; then
+    if [ $((r % 2)) = 1 ]; then
+      one "$base" base >"$work/t-base"; one "$new" new >"$work/t-new"
+    else
+      one "$new" new >"$work/t-new"; one "$base" base >"$work/t-base"
+    fi
+  elif [ $((r % 2)) = 1 ]; then
     one "$base" base >"$work/t-base" & one "$new" new >"$work/t-new" & wait
   else
     one "$new" new >"$work/t-new" & one "$base" base >"$work/t-base" & wait
