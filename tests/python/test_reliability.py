@@ -132,7 +132,9 @@ def test_not_enough_disk_space_is_an_error_before_the_run(tmp_path):
     import shutil
 
     free = shutil.disk_usage(tmp_path).free
-    frames = 10 * free / (1000 * 73)  # ten times what the disk holds, for 1000 particles
+    # three times what the disk holds, for 1000 particles (ten times left a disk of 74 GB beyond
+    # the scene's cap of 1e7 frames, and the test skipped on this project's machines)
+    frames = 3 * free / (1000 * 73)
     if frames > 9e6:
         pytest.skip(f"{free / 1e9:.0f} GB free: more than the frame cap can fill")
     scene = small_settle(tmp_path)
