@@ -64,17 +64,17 @@ one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING
   "$1" run "$work/settle.toml" "${sets[@]}" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
 for r in $(seq "$runs"); do
-  if [ "${AB_MODE:-}" = turns ]; then
-    if [ $((r % 2)) = 1 ]; then
-      one "$base" base >"$work/t-base"; one "$new" new >"$work/t-new"
+  # base first in odd runs, new first in even ones; at once, or one after the other
+  if [ $((r % 2)) = 1 ]; then order=(base new); else order=(new base); fi
+  for name in "${order[@]}"; do
+    if [ "$name" = base ]; then bin="$base"; else bin="$new"; fi
+    if [ "${AB_MODE:-}" = turns ]; then
+      one "$bin" "$name" >"$work/t-$name"
     else
-      one "$new" new >"$work/t-new"; one "$base" base >"$work/t-base"
+      one "$bin" "$name" >"$work/t-$name" &
     fi
-  elif [ $((r % 2)) = 1 ]; then
-    one "$base" base >"$work/t-base" & one "$new" new >"$work/t-new" & wait
-  else
-    one "$new" new >"$work/t-new" & one "$base" base >"$work/t-base" & wait
-  fi
+  done
+  wait
   python - "$work" "$r" <<'EOF'
 import sys, h5py, numpy as np
 work, r = sys.argv[1], sys.argv[2]
