@@ -378,11 +378,14 @@ pub(super) unsafe fn gather4(xr: &[Reach], nbr: &[u32; 4], owner: &[u32; 4], kk0
         _mm256_storeu_pd(b.r2.as_mut_ptr().add(l), compress4_pd(r2, keep));
         if let Some(sp) = springs {
             let p = sp.as_mut_ptr();
-            if keep != 0 {
-                let r = [_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)), _mm256_loadu_pd(p.add(8))];
-                for (c, s) in b.s.iter_mut().enumerate() {
-                    _mm256_storeu_pd(s.as_mut_ptr().add(l), compress4_pd(crate::simd::component4(&r, c), keep));
-                }
+            // without a branch on `keep` (which no predictor guesses; the springs' lines are
+            // fetched for the clears below anyway): the lanes past the kept ones are
+            // don't-cares. On the settle scene (Zen 3) the pair pass took 11% less time in
+            // segments B and C. `gather8` keeps its branch: its compress stores cost more, and
+            // no AVX-512 machine was at hand to measure it.
+            let r = [_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)), _mm256_loadu_pd(p.add(8))];
+            for (c, s) in b.s.iter_mut().enumerate() {
+                _mm256_storeu_pd(s.as_mut_ptr().add(l), compress4_pd(crate::simd::component4(&r, c), keep));
             }
             let z = _mm256_setzero_pd();
             for o in [0, 4, 8] {
