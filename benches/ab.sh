@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Two builds of dem-cli side by side on 6,000 steps of the settle scene (../shared/peers/scenes.md,
+# Two builds of dem-cli side by side on 6,000 steps (or AB_STEPS) of the settle scene (../shared/peers/scenes.md,
 # N = 10^4): segment C's first (steps 30,000-36,000), or with AB_SEGMENT=D its last (54,000-60,000),
 # or with AB_SEGMENT=B steps 22,000-28,000; resumed from one checkpoint, both binaries at once on
 # one thread each, the launch order swapped every other run. Checks that the two wrote
 # bit-identical output (every dataset of the HDF5 file), then prints each run's ratios, new over
 # base, of the stepping time, the pair pass, the particle pass, and the pair pass over the
-# particle pass; and their medians.
+# particle pass; and their medians, and the ratios of each binary's quickest run. AB_STEPS=N
+# (at most 6000) makes the segment N steps long, from its own checkpoint: shorter runs, more of
+# them in the same minutes.
 #
 # On a shared machine the two vCPUs differ by several percent from minute to minute (one binary
 # run alone, one after another on one pinned vCPU, varied by 18% on a two-core Zen 1), so there
@@ -15,8 +17,11 @@
 # gave 0.86-1.14 for one pair of binaries, while the same binary run alone in turn kept its pair
 # pass within 1.5% (3.18-3.23 s in segment D). AB_MODE=turns runs the two alone, one after the
 # other (the order swapped every other run); try both on a new machine, base against base.
+# In a noisy hour of the same Zen 3 (one binary's runs of 2,000 steps in segment C spread by 40%),
+# each binary's quickest of eight runs in turn (AB_MODE=turns AB_STEPS=2000 ... 8) came within
+# 0.3% of itself: there the MIN line resolves what the medians do not.
 #
-#   usage: [AB_SEGMENT=B|C|D] [AB_MODE=turns] benches/ab.sh BASE NEW [RUNS]
+#   usage: [AB_SEGMENT=B|C|D] [AB_MODE=turns] [AB_STEPS=N] benches/ab.sh BASE NEW [RUNS]
 #          (two dem-cli binaries; default 6 runs)
 # e.g. the working tree against its last commit:
 #   git stash && cargo build --release -p dem-cli && cp target/release/dem-cli /tmp/dem-base
@@ -38,11 +43,20 @@ source "$root/scripts/env.sh"
 # times as many contacts and the contact arithmetic leads the profile; B the pile forming under
 # the last grains' impacts
 case "${AB_SEGMENT:-C}" in
-  B) from=0.022 to=0.028 steps="22,000-28,000" ;;
-  C) from=0.03 to=0.036 steps="30,000-36,000" ;;
-  D) from=0.054 to=0.06 steps="54,000-60,000" ;;
-  *) echo "$0: AB_SEGMENT is B (steps 22,000-28,000), C (30,000-36,000) or D (54,000-60,000), not ${AB_SEGMENT}" >&2; exit 2 ;;
+  B) first=22000 ;;
+  C) first=30000 ;;
+  D) first=54000 ;;
+  *) echo "$0: AB_SEGMENT is B (steps from 22,000), C (from 30,000) or D (from 54,000), not ${AB_SEGMENT}" >&2; exit 2 ;;
 esac
+# AB_STEPS: the segment's length (default 6000, the three segments' ends 28,000, 36,000, 60,000)
+len="${AB_STEPS:-6000}"
+case "$len" in
+  "" | *[!0-9]* | 0*) echo "$0: AB_STEPS is a whole number of steps from 1 to 6000, not '${len}'" >&2; exit 2 ;;
+esac
+[ "$len" -le 6000 ] || { echo "$0: AB_STEPS is a whole number of steps from 1 to 6000, not ${len}" >&2; exit 2; }
+# dt = 1 us: simulated times in seconds
+from="$(python -c "print($first / 1e6)")" to="$(python -c "print(($first + $len) / 1e6)")"
+steps="$first-$((first + len))"
 case "${AB_MODE:-}" in
   "" | turns) ;;
   *) echo "$0: AB_MODE is turns (the two binaries alone, one after the other) or unset (both at once), not ${AB_MODE}" >&2; exit 2 ;;
@@ -52,6 +66,7 @@ esac
 # overrides for the run that makes the checkpoint and the runs that resume from it
 sets=(--set "simulation.duration=$to" --set output.interval=0.01 --set "output.checkpoint-interval=$from")
 ck="ck-${AB_SEGMENT:-C}"
+[ "$len" = 6000 ] || ck="$ck-$len"
 if [ ! -f "$work/$ck/settle.ckpt" ]; then
   echo "the scene up to segment $steps, once, for the checkpoint at its start (a minute or two on a two-core Zen 1)..." >&2
   rm -rf "$work/$ck.tmp"
@@ -63,6 +78,7 @@ one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING
   rm -rf "$work/$2" && cp -r "$work/$ck" "$work/$2"
   "$1" run "$work/settle.toml" "${sets[@]}" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
+: >"$work/raw.txt"
 for r in $(seq "$runs"); do
   # base first in odd runs, new first in even ones; at once, or one after the other
   if [ $((r % 2)) = 1 ]; then order=(base new); else order=(new base); fi
@@ -90,11 +106,18 @@ def timing(name):
 tb, tn = timing("base"), timing("new")
 s, p, q = (tn[k] / tb[k] for k in ("stepping_s", "pairs_s", "particles_s"))
 print(f"RUN {r} stepping {s:.3f} pairs {p:.3f} particles {q:.3f} pairs/particles {p / q:.3f} ({len(names)} datasets identical)")
+with open(f"{work}/raw.txt", "a") as raw:
+    raw.write(" ".join(f"{t[k]}" for t in (tb, tn) for k in ("stepping_s", "pairs_s", "particles_s")) + "\n")
 EOF
 done | tee "$work/runs.txt"
-python - "$work/runs.txt" <<'EOF'
+python - "$work/runs.txt" "$work/raw.txt" <<'EOF'
 import sys, statistics
 rows = [l.split() for l in open(sys.argv[1]) if l.startswith("RUN")]
 cols = {name: [float(r[k]) for r in rows] for k, name in ((3, "stepping"), (5, "pairs"), (7, "particles"), (9, "pairs/particles"))}
 print("MEDIAN " + " ".join(f"{k} {statistics.median(v):.3f}" for k, v in cols.items()))
+# the quickest run of each binary, new over base: a shared machine's interference only adds time
+raw = [[float(x) for x in l.split()] for l in open(sys.argv[2])]
+best = [min(r[k] for r in raw) for k in range(6)]
+s, p, q = (best[3 + k] / best[k] for k in range(3))
+print(f"MIN stepping {s:.3f} pairs {p:.3f} particles {q:.3f} pairs/particles {p / q:.3f} (each binary's quickest run, new over base)")
 EOF
