@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Two builds of dem-cli side by side on 6,000 steps (or AB_STEPS) of the settle scene (../shared/peers/scenes.md,
-# N = 10^4): segment C's first (steps 30,000-36,000), or with AB_SEGMENT=D its last (54,000-60,000),
-# or with AB_SEGMENT=B steps 22,000-28,000; resumed from one checkpoint, both binaries at once on
-# one thread each, the launch order swapped every other run. Checks that the two wrote
+# Two builds of dem-cli side by side on 6,000 steps (or AB_STEPS) of the settle scene
+# (../shared/peers/scenes.md, N = 10^4): segment C's first (steps 30,000-36,000), or with
+# AB_SEGMENT=D its last (54,000-60,000), or with AB_SEGMENT=B steps 22,000-28,000; resumed from
+# one checkpoint, both binaries at once on one thread each, the launch order swapped every other
+# run. Checks that the two wrote
 # bit-identical output (every dataset of the HDF5 file), then prints each run's ratios, new over
 # base, of the stepping time, the pair pass, the particle pass, and the pair pass over the
 # particle pass; and their medians, and the ratios of each binary's quickest run. AB_STEPS=N
@@ -50,10 +51,10 @@ case "${AB_SEGMENT:-C}" in
 esac
 # AB_STEPS: the segment's length (default 6000, the three segments' ends 28,000, 36,000, 60,000)
 len="${AB_STEPS:-6000}"
-case "$len" in
-  "" | *[!0-9]* | 0*) echo "$0: AB_STEPS is a whole number of steps from 1 to 6000, not '${len}'" >&2; exit 2 ;;
-esac
-[ "$len" -le 6000 ] || { echo "$0: AB_STEPS is a whole number of steps from 1 to 6000, not ${len}" >&2; exit 2; }
+if ! [[ "$len" =~ ^[1-9][0-9]{0,3}$ ]] || [ "$len" -gt 6000 ]; then
+  echo "$0: AB_STEPS is a whole number of steps from 1 to 6000, not '${len}'" >&2
+  exit 2
+fi
 # dt = 1 us: simulated times in seconds
 from="$(python -c "print($first / 1e6)")" to="$(python -c "print(($first + $len) / 1e6)")"
 steps="$first-$((first + len))"
