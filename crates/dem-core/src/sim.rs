@@ -440,8 +440,10 @@ impl Simulation {
     }
 
     /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
-    /// `stretch` false evaluates without advancing the springs (the initial evaluation).
-    fn pair_pass(&mut self, stretch: bool) -> Option<(u32, u32)> {
+    /// `stretch` false evaluates without advancing the springs (the initial evaluation). With
+    /// `fresh`, nothing has moved the particles since the last particle pass ([`ForceCtx`]'s
+    /// `reach_fresh`).
+    fn pair_pass(&mut self, stretch: bool, fresh: bool) -> Option<(u32, u32)> {
         let inert = self.inert();
         let p = &mut self.particles;
         let ctx = ForceCtx {
@@ -462,6 +464,7 @@ impl Simulation {
             t: self.time,
             v_max: self.v_max,
             sub: self.sub.ctx(),
+            reach_fresh: fresh,
         };
         self.kernel.pairs(&ctx, (&mut p.force, &mut p.torque), &mut self.times)
     }
@@ -595,7 +598,7 @@ impl Simulation {
             self.vel_pred.clone_from(&self.particles.vel);
             self.omega_pred.clone_from(&self.particles.omega);
             self.update_neighbors(f64::INFINITY);
-            self.pair_pass(false);
+            self.pair_pass(false, false);
             self.extra_pass(false);
             self.finish_pass(Finish::None);
             self.forces_ready = true;
@@ -759,12 +762,17 @@ impl Simulation {
         for k in 0..n {
             self.v_max = v_max;
             self.time = (self.step_count + 1) as f64 * self.dt;
-            if sort && self.step_count % self.sort_every == 0 {
+            let sorted = sort && self.step_count % self.sort_every == 0;
+            if sorted {
                 self.renumber(&self.morton_order());
                 self.order = Some(self.particles.id.iter().map(|&id| id as u32).collect());
             }
-            self.update_neighbors(disp2); // rebuilds only past skin/2
-            if let Some(pair) = self.pair_pass(true) {
+            // rebuilds only past skin/2
+            self.update_neighbors(disp2);
+            // the last step's particle pass left the particles as they are now, unless they were
+            // renumbered or a wall's events moved or removed some
+            let fresh = k > 0 && !sorted && !self.special_walls;
+            if let Some(pair) = self.pair_pass(true, fresh) {
                 // checked every step, so a run cannot tunnel through between frames
                 self.forces_ready = false;
                 return Err(self.deep_overlap(pair));
@@ -850,7 +858,7 @@ impl Simulation {
             self.v_max = v_max;
             self.time = b;
             self.update_neighbors(disp2);
-            if let Some(pair) = self.pair_pass(true) {
+            if let Some(pair) = self.pair_pass(true, false) {
                 self.forces_ready = false;
                 self.sub.delta = 0.0;
                 return Err(self.deep_overlap(pair));
@@ -1117,6 +1125,7 @@ impl Simulation {
                 t,
                 v_max: self.sub.speed,
                 sub: self.sub.ctx(),
+                reach_fresh: false,
             };
             self.kernel.sub_forces(&ctx, &self.sub.entries, &self.sub.active, extra, &mut p.force, &mut p.torque);
             kick_some(p, &self.sub.active, 0.5 * delta);
@@ -1402,6 +1411,7 @@ impl Simulation {
             t: self.time,
             v_max: 0.0,
             sub: None,
+            reach_fresh: false,
         };
         self.kernel.contacts(&ctx)
     }

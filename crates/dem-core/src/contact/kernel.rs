@@ -73,6 +73,9 @@ pub struct ForceCtx<'a> {
     /// ([`crate::hard::hybrid`], "Sub-steps"): a pair with one of them advances its springs by the
     /// sub-step and is a soft contact however fast it closes.
     pub sub: Option<(&'a [bool], f64)>,
+    /// Nothing has moved the particles since the last particle pass (a [`Finish::KickDrift`]):
+    /// the batched pass may take the reach records that pass wrote rather than compute them.
+    pub reach_fresh: bool,
 }
 
 /// What pass 2 does after summing the forces.
@@ -297,6 +300,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     wall_touch: Vec<bool>,
     /// The batched pass's positions and reach radii ([`reach_radii`]).
     reach: Vec<Reach>,
+    /// The last particle pass wrote `reach` for the positions and velocities it left.
+    reach_written: bool,
 }
 
 /// One particle as a wall contact sees it.
@@ -740,6 +745,14 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
     }
 }
 
+impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Kernel<N, T, R, W> {
+    /// The pair pass runs in batches ([`super::batch`]): the laws it covers (decided at compile
+    /// time but for the hybrid rule) and not switched off.
+    fn batched(&self) -> bool {
+        (N::HOOKE || N::HERTZ) && W::OFF && self.laws.hybrid.is_none() && self.batch
+    }
+}
+
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
     fn pairs(&mut self, ctx: &ForceCtx, sums: (&mut [V3], &mut [V3]), times: &mut StageTimes) -> Option<(u32, u32)> {
         let t0 = Instant::now();
@@ -755,6 +768,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         // particles' force and torque, which pass 2 completes: no array of its own to stream); a
         // pair reaching past the block leaves a record for pass 2. The blocks do not depend on
         // the thread count, so neither does the order of any sum.
+        let batched = self.batched();
         let entry_sizes = (0..n).step_by(CHUNK).map(|c0| (nl.start[(c0 + CHUNK).min(n)] - nl.start[c0]) as usize);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
         let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes.clone())
@@ -766,11 +780,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .enumerate()
             .collect();
         let k = self.laws;
-        // the batched pass where it covers the laws (decided at compile time but for the rule)
-        let batched = (N::HOOKE || N::HERTZ) && W::OFF && k.hybrid.is_none() && self.batch;
-        if batched {
+        // the batched pass's reach records: those the last particle pass wrote if nothing has
+        // moved the particles since, else computed here
+        if batched && !(ctx.reach_fresh && self.reach_written && self.reach.len() == n) {
             reach_radii(ctx, &mut self.reach);
         }
+        self.reach_written = false;
         let reach = &self.reach[..];
         let rule = k.tan.batch_rule();
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
@@ -796,8 +811,18 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.wall_hist.resize(nl.wall_ids.len(), Default::default());
         self.wall_touch.resize(nl.wall_ids.len(), false);
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
-        let (out, touch) = (&self.pair_out, &self.touch);
+        // after a drift, the next pair pass's reach records, each run's as soon as it is kicked
+        // (from the first-level cache, and no pass of their own)
+        let write_reach = self.batched() && c.mode == Finish::KickDrift;
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
+        let reach_parts: Vec<&mut [Reach]> = if write_reach {
+            self.reach.resize(n, Reach::default());
+            split_chunks(&mut self.reach, sizes())
+        } else {
+            sizes().map(|_| &mut [][..]).collect()
+        };
+        self.reach_written = write_reach;
+        let (out, touch) = (&self.pair_out, &self.touch);
         let have_ref = st.x_ref.len() == n;
         let wall_sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
@@ -810,6 +835,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .zip(split_chunks(st.wp, sizes()))
             .zip(split_chunks(&mut self.wall_hist, wall_sizes()))
             .zip(split_chunks(&mut self.wall_touch, wall_sizes()))
+            .zip(reach_parts)
             .enumerate()
             .collect();
         let h = 0.5 * c.dt;
@@ -821,7 +847,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         let (bad, v2, d2) = c
             .team
-            .map(tasks, |(ci, ((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt))| {
+            .map(tasks, |(ci, (((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt), rr))| {
                 let c0 = ci * FINISH_TASK;
                 let wall_base = nl.wall_start[c0] as usize;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
@@ -981,6 +1007,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         ws[a] = w;
                         ss::note_kicked(i, drift, (&x, &v, &w, &vps[a]), x_ref.map(|r| &r[a]), c.domain, &mut bad, &mut v2, &mut d2);
                     }
+                    if write_reach {
+                        reach_run(&mut rr[s0..s1], &c.radius[c0 + s0..c0 + s1], &xs[s0..s1], &vps[s0..s1], h);
+                    }
                 }
                 #[cfg(target_arch = "x86_64")]
                 {
@@ -1013,6 +1042,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     }
 
     fn renumber_history(&mut self, r: &Renumbering) {
+        self.reach_written = false;
         if self.pair_hist.len() == r.src.len() {
             let h = &self.pair_hist;
             let swap = |x: Hist<T, R, W>| (x.0.swapped(), x.1.swapped(), x.2.swapped());
@@ -1201,14 +1231,18 @@ fn reach_radii(ctx: &ForceCtx, out: &mut Vec<Reach>) {
     ctx.team.map(tasks, |(c, out)| {
         let c0 = c * FINISH_TASK;
         let c1 = c0 + out.len();
-        let (r, x, v) = (&ctx.radius[c0..c1], &ctx.pos[c0..c1], &ctx.vel[c0..c1]);
-        #[cfg(target_arch = "x86_64")]
-        if crate::simd::level() != crate::simd::Level::Off {
-            // SAFETY: the machine has AVX2 (every level above Off does)
-            return unsafe { reach_block_avx2(out, r, x, v, h) };
-        }
-        reach_block(out, r, x, v, h)
+        reach_run(out, &ctx.radius[c0..c1], &ctx.pos[c0..c1], &ctx.vel[c0..c1], h)
     });
+}
+
+/// [`reach_block`] in vectors where the machine has them.
+fn reach_run(out: &mut [Reach], radius: &[f64], pos: &[V3], vel: &[V3], h: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::level() != crate::simd::Level::Off {
+        // SAFETY: the machine has AVX2 (every level above Off does)
+        return unsafe { reach_block_avx2(out, radius, pos, vel, h) };
+    }
+    reach_block(out, radius, pos, vel, h)
 }
 
 /// [`reach_block`] compiled for AVX2 (four particles at a time rather than two).
@@ -1247,6 +1281,7 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             wall_hist: vec![],
             wall_touch: vec![],
             reach: vec![],
+            reach_written: false,
         })
     }
     macro_rules! pick {
