@@ -3,7 +3,8 @@
 //! after thousands of steps of collisions, lasting contacts and Coulomb overflows, for each
 //! overflow rule, with and without friction and rolling resistance, in a periodic box, with two
 //! materials of different laws and with one, and with particles removed between neighbour builds. One
-//! differing bit anywhere fails the test.
+//! differing bit anywhere fails the test. Each call runs many steps, so that the batched pass mostly
+//! takes the reach records the last particle pass wrote (a stale one could lose contacts).
 
 use dem_suite::{bits, sim};
 
