@@ -439,6 +439,12 @@ impl Simulation {
         }
     }
 
+    /// Whether the particle pass's reach records reach the next pair pass intact: not where walls
+    /// stick or destroy, whose events between the passes may move or remove particles.
+    fn reach_carries(&self) -> bool {
+        !self.special_walls
+    }
+
     /// Pass 1: pair forces at the current positions with the dashpot velocities `vel_pred`.
     /// `stretch` false evaluates without advancing the springs (the initial evaluation). With
     /// `fresh`, nothing has moved the particles since the last particle pass ([`ForceCtx`]'s
@@ -525,6 +531,7 @@ impl Simulation {
 
     /// Pass 2: walls, sums, and the integrator work of `mode`.
     fn finish_pass(&mut self, mode: Finish) -> FinishOut {
+        let reach_next = self.reach_carries() && mode == Finish::KickDrift;
         let p = &mut self.particles;
         let c = FinishCtx {
             team: &self.team,
@@ -545,6 +552,7 @@ impl Simulation {
             frozen: self.special_walls.then_some(&self.frozen[..]),
             extra: self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..])),
             sub: self.sub.ctx(),
+            reach_next,
         };
         let st = FinishState {
             pos: &mut p.pos,
@@ -769,9 +777,9 @@ impl Simulation {
             }
             // rebuilds only past skin/2
             self.update_neighbors(disp2);
-            // the last step's particle pass left the particles as they are now, unless they were
-            // renumbered or a wall's events moved or removed some
-            let fresh = k > 0 && !sorted && !self.special_walls;
+            // the last step's particle pass (a KickDrift) wrote the reach records, unless the
+            // particles were renumbered since
+            let fresh = k > 0 && !sorted && self.reach_carries();
             if let Some(pair) = self.pair_pass(true, fresh) {
                 // checked every step, so a run cannot tunnel through between frames
                 self.forces_ready = false;

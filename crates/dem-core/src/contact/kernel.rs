@@ -73,8 +73,8 @@ pub struct ForceCtx<'a> {
     /// ([`crate::hard::hybrid`], "Sub-steps"): a pair with one of them advances its springs by the
     /// sub-step and is a soft contact however fast it closes.
     pub sub: Option<(&'a [bool], f64)>,
-    /// Nothing has moved the particles since the last particle pass (a [`Finish::KickDrift`]):
-    /// the batched pass may take the reach records that pass wrote rather than compute them.
+    /// The last particle pass wrote the reach records ([`FinishCtx::reach_next`]) and nothing
+    /// has moved the particles since: the batched pass takes them rather than compute them.
     pub reach_fresh: bool,
 }
 
@@ -128,6 +128,9 @@ pub struct FinishCtx<'a> {
     pub extra: Option<(&'a [V3], &'a [V3])>,
     /// The hybrid's sub-stepped particles and their sub-step, as in [`ForceCtx::sub`].
     pub sub: Option<(&'a [bool], f64)>,
+    /// After a [`Finish::KickDrift`], write the next pair pass's reach records (a batched kernel
+    /// only): nothing will move the particles before that pass takes them.
+    pub reach_next: bool,
 }
 
 /// State pass 2 writes.
@@ -298,10 +301,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
     wall_touch: Vec<bool>,
-    /// The batched pass's positions and reach radii ([`reach_radii`]).
+    /// The batched pass's positions and reach radii ([`reach_radii`], or the particle pass's).
     reach: Vec<Reach>,
-    /// The last particle pass wrote `reach` for the positions and velocities it left.
-    reach_written: bool,
 }
 
 /// One particle as a wall contact sees it.
@@ -782,10 +783,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let k = self.laws;
         // the batched pass's reach records: those the last particle pass wrote if nothing has
         // moved the particles since, else computed here
-        if batched && !(ctx.reach_fresh && self.reach_written && self.reach.len() == n) {
+        if batched && !(ctx.reach_fresh && self.reach.len() == n) {
             reach_radii(ctx, &mut self.reach);
         }
-        self.reach_written = false;
         let reach = &self.reach[..];
         let rule = k.tan.batch_rule();
         let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
@@ -813,7 +813,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         // after a drift, the next pair pass's reach records, each run's as soon as it is kicked
         // (from the first-level cache, and no pass of their own)
-        let write_reach = self.batched() && c.mode == Finish::KickDrift;
+        let write_reach = self.batched() && c.reach_next && c.mode == Finish::KickDrift;
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
         let reach_parts: Vec<&mut [Reach]> = if write_reach {
             self.reach.resize(n, Reach::default());
@@ -821,7 +821,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         } else {
             sizes().map(|_| &mut [][..]).collect()
         };
-        self.reach_written = write_reach;
         let (out, touch) = (&self.pair_out, &self.touch);
         let have_ref = st.x_ref.len() == n;
         let wall_sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
@@ -1042,7 +1041,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     }
 
     fn renumber_history(&mut self, r: &Renumbering) {
-        self.reach_written = false;
         if self.pair_hist.len() == r.src.len() {
             let h = &self.pair_hist;
             let swap = |x: Hist<T, R, W>| (x.0.swapped(), x.1.swapped(), x.2.swapped());
@@ -1281,7 +1279,6 @@ pub fn build_kernel(normal: NormalLaw, tangential: Option<Overflow>, rolling: bo
             wall_hist: vec![],
             wall_touch: vec![],
             reach: vec![],
-            reach_written: false,
         })
     }
     macro_rules! pick {
