@@ -128,8 +128,8 @@ pub struct FinishCtx<'a> {
     pub extra: Option<(&'a [V3], &'a [V3])>,
     /// The hybrid's sub-stepped particles and their sub-step, as in [`ForceCtx::sub`].
     pub sub: Option<(&'a [bool], f64)>,
-    /// After a [`Finish::KickDrift`], write the next pair pass's reach records (a batched kernel
-    /// only): nothing will move the particles before that pass takes them.
+    /// Write the next pair pass's reach records (a batched kernel only): set with a
+    /// [`Finish::KickDrift`] after which nothing moves the particles before that pass.
     pub reach_next: bool,
 }
 
@@ -813,7 +813,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         // after a drift, the next pair pass's reach records, each run's as soon as it is kicked
         // (from the first-level cache, and no pass of their own)
-        let write_reach = self.batched() && c.reach_next && c.mode == Finish::KickDrift;
+        let write_reach = self.batched() && c.reach_next;
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
         let reach_parts: Vec<&mut [Reach]> = if write_reach {
             self.reach.resize(n, Reach::default());
