@@ -868,20 +868,19 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 #[cfg(not(target_arch = "x86_64"))]
                 let lean = false;
                 let mut plain = [false; FINISH_TASK];
+                // with `lean`, the particles whose sums are more than the block sums and gravity
+                // (a wall candidate or a cross-block record: the list's `special`) are visited
+                // from that list, the others not at all
+                let mut next = if lean { nl.special.partition_point(|&s| (s as usize) < c0) } else { 0 };
                 // in runs of FINISH_RUN particles, the sums and then the kicks of each, so that
                 // the kicks read the sums from the nearest cache
                 for s0 in (0..xs.len()).step_by(FINISH_RUN) {
                     let s1 = (s0 + FINISH_RUN).min(xs.len());
                     let grouped = s0 + (s1 - s0) / 4 * 4; // the four-wide kick takes s0..grouped
-                    for a in s0..s1 {
+                    let mut sum = |a: usize| {
                         let i = c0 + a;
                         let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
                         let cross = nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize;
-                        if lean && a < grouped && g0 == g1 && cross.is_empty() {
-                            plain[a] = true;
-                            continue;
-                        }
-                        plain[a] = false;
                         let m = c.mass[i];
                         let mut fi = c.gravity * m;
                         let mut ti = V3::zeros();
@@ -926,6 +925,24 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         }
                         fs[a] = fi;
                         ts[a] = ti;
+                    };
+                    if lean {
+                        plain[s0..grouped].fill(true);
+                        while let Some(&sp) = nl.special.get(next) {
+                            let a = sp as usize - c0;
+                            if a >= grouped {
+                                break;
+                            }
+                            plain[a] = false;
+                            sum(a);
+                            next += 1;
+                        }
+                        (grouped..s1).for_each(&mut sum); // the scalar kick's, not flagged
+                        while nl.special.get(next).is_some_and(|&sp| (sp as usize) < c0 + s1) {
+                            next += 1;
+                        }
+                    } else {
+                        (s0..s1).for_each(&mut sum);
                     }
                     if c.mode == Finish::None {
                         continue;

@@ -43,6 +43,10 @@ pub struct NeighborList {
     pub wall_start: Vec<u32>,
     /// Wall index of each candidate slot.
     pub wall_ids: Vec<u32>,
+    /// The particles with a wall candidate or a cross-block entry, in increasing order: those
+    /// whose force the particle pass sums itself (for the others, the pair pass's block sums and
+    /// gravity are the whole force).
+    pub special: Vec<u32>,
     /// Wall origins at the last build.
     wall_ref: Vec<V3>,
     /// Positions at the last build.
@@ -148,6 +152,7 @@ impl NeighborList {
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
         self.owner = owner_index(&start);
         (self.cross_start, self.cross_entry) = cross_index(&start, &self.rev_start, &self.rev_entry);
+        self.special = special_index(&wall_start, &self.cross_start);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
@@ -202,6 +207,7 @@ impl NeighborList {
         (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.rev_start, &self.rev_entry);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
+        self.special = special_index(&self.wall_start, &self.cross_start);
         if self.x_ref.len() == n {
             let mut x_ref = vec![V3::zeros(); n];
             for (old, &new) in inv.iter().enumerate() {
@@ -317,4 +323,52 @@ fn merge_map(start: &[u32], ids: &[u32], old_start: &[u32], old_ids: &[u32]) -> 
         }
     }
     map
+}
+
+/// The particles with a wall candidate or a cross-block entry ([`NeighborList::special`]).
+fn special_index(wall_start: &[u32], cross_start: &[u32]) -> Vec<u32> {
+    let n = wall_start.len().min(cross_start.len()).saturating_sub(1);
+    (0..n).filter(|&i| wall_start[i] < wall_start[i + 1] || cross_start[i] < cross_start[i + 1]).map(|i| i as u32).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::walls::Geometry;
+
+    /// The particles with a wall candidate or a cross-block entry, from the lists themselves.
+    fn special_by_definition(nl: &NeighborList) -> Vec<u32> {
+        let n = nl.start.len() - 1;
+        let mut crossing = vec![false; n];
+        for i in 0..n {
+            for e in nl.start[i]..nl.start[i + 1] {
+                let j = nl.nbr[e as usize] as usize;
+                if j / PAIR_BLOCK != i / PAIR_BLOCK {
+                    crossing[j] = true;
+                }
+            }
+        }
+        (0..n).filter(|&i| nl.wall_start[i] < nl.wall_start[i + 1] || crossing[i]).map(|i| i as u32).collect()
+    }
+
+    #[test]
+    fn special_lists_the_particles_with_walls_or_cross_block_pairs_after_builds_and_renumbering() {
+        // 3000 particles in a box over a floor: three pair blocks, some particles near the floor
+        let mut rng = Rng::new(3);
+        let n = 3000;
+        let pos: Vec<V3> = (0..n).map(|_| V3::new(rng.range(0.0, 0.04), rng.range(0.0, 0.04), rng.range(0.0, 0.02))).collect();
+        let radius = vec![0.001; n];
+        let floor = Wall::new("floor", Geometry::Plane, V3::zeros(), V3::new(0.0, 0.0, 1.0));
+        let mut nl = NeighborList::new(0.0002);
+        nl.build(&pos, &radius, &Domain::open(), &[floor], 0.0, &vec![false; n]);
+        let expected = special_by_definition(&nl);
+        assert!(expected.len() > 100 && expected.len() < n - 100, "a test with both kinds: {} special", expected.len());
+        assert!(nl.wall_start.windows(2).any(|w| w[0] < w[1]) && !nl.cross_entry.is_empty());
+        assert_eq!(nl.special, expected);
+        // a renumbering (reversed order) moves them with their particles
+        let inv: Vec<u32> = (0..n as u32).rev().collect();
+        nl.renumber(&inv);
+        assert_eq!(nl.special, special_by_definition(&nl));
+    }
 }
