@@ -27,11 +27,14 @@ thread_local! {
 /// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
 const FINISH_TASK: usize = 1024;
 
-/// Particles of a task whose sums pass 2 completes before it kicks them: a run's sums (6 kB)
-/// are still in the first-level cache for its kicks, a whole task's (48 kB) were not. Runs of 128
-/// against whole tasks: the pass 8% cheaper in segment C of the settle scene, 14% in segment A;
-/// runs of 64 and 256 the same as 128 within the noise.
-const FINISH_RUN: usize = 128;
+/// Particles of a task whose sums pass 2 completes before it kicks them, so that the sums are
+/// still in a near cache for the kicks. Runs of 128 against whole tasks: the pass 8% cheaper in
+/// segment C of the settle scene, 14% in segment A, when it summed every particle (Zen 3,
+/// 2026-12-22). Since it sums only the particles on the neighbour list's `special` list (about
+/// 30% of them in a packed pile) a run's fixed costs weigh more: on Zen 2 (2026-12-24) runs of
+/// 512 made the pass 2-6% cheaper than runs of 128 in segments B, C and D, runs of 256 2-3%,
+/// whole tasks (1024) the same as 512 within the noise.
+const FINISH_RUN: usize = 512;
 
 /// What the force pass reads.
 pub struct ForceCtx<'a> {
