@@ -930,20 +930,17 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         ts[a] = ti;
                     };
                     if lean {
+                        // the run's special particles; those of the scalar kick's tail are summed
+                        // with the rest of the tail, unflagged
                         plain[s0..grouped].fill(true);
-                        while let Some(&sp) = nl.special.get(next) {
-                            let a = sp as usize - c0;
-                            if a >= grouped {
-                                break;
+                        while let Some(a) = nl.special.get(next).map(|&sp| sp as usize - c0).filter(|&a| a < s1) {
+                            if a < grouped {
+                                plain[a] = false;
+                                sum(a);
                             }
-                            plain[a] = false;
-                            sum(a);
                             next += 1;
                         }
-                        (grouped..s1).for_each(&mut sum); // the scalar kick's, not flagged
-                        while nl.special.get(next).is_some_and(|&sp| (sp as usize) < c0 + s1) {
-                            next += 1;
-                        }
+                        (grouped..s1).for_each(&mut sum);
                     } else {
                         (s0..s1).for_each(&mut sum);
                     }
