@@ -22,7 +22,11 @@
 # each binary's quickest of eight runs in turn (AB_MODE=turns AB_STEPS=2000 ... 8) came within
 # 0.3% of itself: there the MIN line resolves what the medians do not.
 #
-#   usage: [AB_SEGMENT=B|C|D] [AB_MODE=turns] [AB_STEPS=N] benches/ab.sh BASE NEW [RUNS]
+# AB_THREADS=2 (with AB_MODE=turns) runs each binary on two threads.
+# AB_DIFFERENT=1 times a change that alters the results' last bits (a new summation order), which
+# the run then only reports.
+#
+#   usage: [AB_SEGMENT=B|C|D] [AB_MODE=turns] [AB_STEPS=N] [AB_THREADS=T] [AB_DIFFERENT=1] benches/ab.sh BASE NEW [RUNS]
 #          (two dem-cli binaries; default 6 runs)
 # e.g. the working tree against its last commit:
 #   git stash && cargo build --release -p dem-cli && cp target/release/dem-cli /tmp/dem-base
@@ -58,6 +62,8 @@ fi
 # dt = 1 us: simulated times in seconds
 from="$(python -c "print($first / 1e6)")" to="$(python -c "print(($first + $len) / 1e6)")"
 steps="$first-$((first + len))"
+threads="${AB_THREADS:-1}"
+[ "$threads" = 1 ] || [ "${AB_MODE:-}" = turns ] || { echo "$0: AB_THREADS=$threads needs AB_MODE=turns (two binaries at once on two threads each would share the cores)" >&2; exit 2; }
 case "${AB_MODE:-}" in
   "" | turns) ;;
   *) echo "$0: AB_MODE is turns (the two binaries alone, one after the other) or unset (both at once), not ${AB_MODE}" >&2; exit 2 ;;
@@ -77,7 +83,7 @@ fi
 
 one() { # $1 binary, $2 output name: resumes the segment, prints its last TIMING line
   rm -rf "$work/$2" && cp -r "$work/$ck" "$work/$2"
-  "$1" run "$work/settle.toml" "${sets[@]}" --threads 1 --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
+  "$1" run "$work/settle.toml" "${sets[@]}" --threads "$threads" --timing --quiet --resume --out "$work/$2" 2>&1 | grep '^TIMING' | tail -1
 }
 : >"$work/raw.txt"
 for r in $(seq "$runs"); do
@@ -93,20 +99,21 @@ for r in $(seq "$runs"); do
   done
   wait
   python - "$work" "$r" <<'EOF'
-import sys, h5py, numpy as np
+import os, sys, h5py, numpy as np
 work, r = sys.argv[1], sys.argv[2]
 a, b = h5py.File(f"{work}/base/settle.h5", "r"), h5py.File(f"{work}/new/settle.h5", "r")
 names = []
 a.visititems(lambda k, v: names.append(k) if isinstance(v, h5py.Dataset) else None)
 differ = [k for k in names if k not in b or np.asarray(a[k][()]).tobytes() != np.asarray(b[k][()]).tobytes()]
-if differ:
+if differ and os.environ.get("AB_DIFFERENT") != "1":
     sys.exit(f"run {r}: {len(differ)} of {len(names)} datasets differ, e.g. {differ[0]}: not the same results")
 def timing(name):
     line = open(f"{work}/t-{name}").read().split()
     return {k: float(v) for k, v in (f.split("=") for f in line[1:])}
 tb, tn = timing("base"), timing("new")
 s, p, q = (tn[k] / tb[k] for k in ("stepping_s", "pairs_s", "particles_s"))
-print(f"RUN {r} stepping {s:.3f} pairs {p:.3f} particles {q:.3f} pairs/particles {p / q:.3f} ({len(names)} datasets identical)")
+same = f"{len(names)} datasets identical" if not differ else f"{len(differ)} of {len(names)} datasets differ, allowed by AB_DIFFERENT"
+print(f"RUN {r} stepping {s:.3f} pairs {p:.3f} particles {q:.3f} pairs/particles {p / q:.3f} ({same})")
 with open(f"{work}/raw.txt", "a") as raw:
     raw.write(" ".join(f"{t[k]}" for t in (tb, tn) for k in ("stepping_s", "pairs_s", "particles_s")) + "\n")
 EOF
