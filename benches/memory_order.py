@@ -3,7 +3,7 @@
 spacing 1.995 mm of 1 mm grains, so every grain starts in contact with six neighbours; friction
 and rolling friction on, as in the hopper) run for 200 steps with the grains listed in lattice
 order and again in a random order (the same positions, shuffled: a bed that has flowed for a
-while), each with the engine's Morton renumbering (`sort-every`, default) and without it
+while), each with the engine's Hilbert renumbering (`sort-every`, default) and without it
 (`sort-every = 0`). Prints the stepping time per particle-step of each, the median of REPS
 alternating runs, and their ratios.
 

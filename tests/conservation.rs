@@ -39,7 +39,7 @@ fn cluster_collision_conserves_momentum() {
 }
 
 /// The same with 2,592 particles: pairs then reach across the pair pass's blocks of 1024 (their
-/// forces are summed by the particle pass) and the particles are renumbered in Morton order.
+/// forces are summed by the particle pass) and the particles are renumbered in Hilbert order.
 #[test]
 fn large_cluster_collision_conserves_momentum() {
     cluster_collision([0.02, 0.012, 0.012], 40);

@@ -1,4 +1,4 @@
-//! Renumbering the particles in Morton order (`simulation.sort-every`) moves every per-particle
+//! Renumbering the particles in Hilbert order (`simulation.sort-every`) moves every per-particle
 //! array, the neighbour list and the contact history together: the physics is unchanged beyond
 //! the round-off of summing a particle's contacts in another order, outputs stay in id order,
 //! and the bits still do not depend on the thread count.

@@ -96,7 +96,7 @@ pub struct Scene {
     pub skin: f64,
     /// No `simulation.skin` was given (a soft-sphere run then chooses it at each build).
     pub skin_auto: bool,
-    /// Steps between renumberings of the particles in Morton order (0: never).
+    /// Steps between renumberings of the particles in Hilbert order (0: never).
     pub sort_every: u64,
     /// Coulomb-overflow rule.
     pub overflow: Overflow,
