@@ -4,8 +4,10 @@ use crate::domain::Domain;
 use crate::state::V3;
 use rayon::prelude::*;
 
-/// Particles per parallel task in the build.
-const CHUNK: usize = 2048;
+/// Particles per parallel task in the build. 512 against 2048 (five tasks for 10^4 particles,
+/// which two threads split three to two): the settle scene's neighbour stage on two threads
+/// 0.94-1.06 s against 1.04-1.10 s (three runs each), on one the same (the list is the same).
+const CHUNK: usize = 512;
 
 /// Builds the half list of pairs (i < j) with |r_i - r_j| < s_i + s_j + skin.
 ///
