@@ -3,7 +3,6 @@
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::diag::StageTimes;
 use crate::domain::Domain;
-#[allow(unused_imports)]
 use crate::forces::{Extra, ExtraCtx};
 use crate::hard::hybrid::Hybrid;
 use crate::hard::{HardCounts, HardState, World};
