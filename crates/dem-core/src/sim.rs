@@ -3,6 +3,7 @@
 use crate::contact::{build_kernel, ContactRecord, Finish, FinishCtx, FinishOut, FinishState, ForceCtx, StepKernel};
 use crate::diag::StageTimes;
 use crate::domain::Domain;
+use crate::forces::self_gravity::morton;
 use crate::forces::{Extra, ExtraCtx};
 use crate::hard::hybrid::Hybrid;
 use crate::hard::{HardCounts, HardState, World};
@@ -1445,7 +1446,7 @@ fn count_removed(removed: &[bool]) -> usize {
 /// place along the curve through the 2^21 cube's cells that steps from each cell to a face
 /// neighbour. Skilling's transform of the axes into the key's "transpose" (J. Skilling 2004,
 /// "Programming the Hilbert curve", AIP Conf. Proc. 707, 381), then the transpose's bits
-/// interleaved.
+/// interleaved as [`morton`] interleaves a cell's.
 fn hilbert(x: u32, y: u32, z: u32) -> u64 {
     const BITS: u32 = 21;
     let mut a = [x.min((1 << BITS) - 1), y.min((1 << BITS) - 1), z.min((1 << BITS) - 1)];
@@ -1474,13 +1475,9 @@ fn hilbert(x: u32, y: u32, z: u32) -> u64 {
         }
         q >>= 1;
     }
-    let mut key = 0u64;
-    for b in (0..BITS).rev() {
-        for c in a {
-            key = key << 1 | ((c ^ t) >> b & 1) as u64;
-        }
-    }
-    key
+    // the transpose's bits interleaved, a[0]'s the highest of each three: a Morton key
+    let [x, y, z] = a.map(|c| (c ^ t) as u64);
+    morton(z, y, x)
 }
 
 #[cfg(test)]

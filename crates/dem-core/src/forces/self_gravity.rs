@@ -239,7 +239,7 @@ fn spread(mut x: u64) -> u64 {
 }
 
 /// Morton (Z-order) key of a cell: the bits of its three 21-bit coordinates interleaved (also
-/// the particles' renumbering order, [`crate::Simulation`]).
+/// the last step of the particles' Hilbert key for their renumbering, [`crate::Simulation`]).
 pub(crate) fn morton(x: u64, y: u64, z: u64) -> u64 {
     spread(x) | spread(y) << 1 | spread(z) << 2
 }
