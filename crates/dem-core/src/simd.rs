@@ -214,12 +214,7 @@ pub(crate) unsafe fn columns4(p: *const f64, idx: [u32; 4]) -> [__m256d; 4] {
         let pair = |a: usize, b: usize, h: usize| _mm256_set_m128d(half(b, h), half(a, h));
         let (xy02, xy13) = (pair(0, 2, 0), pair(1, 3, 0)); // x0 y0 | x2 y2, x1 y1 | x3 y3
         let (zw02, zw13) = (pair(0, 2, 1), pair(1, 3, 1)); // z0 w0 | z2 w2, z1 w1 | z3 w3
-        [
-            _mm256_unpacklo_pd(xy02, xy13),
-            _mm256_unpackhi_pd(xy02, xy13),
-            _mm256_unpacklo_pd(zw02, zw13),
-            _mm256_unpackhi_pd(zw02, zw13),
-        ]
+        [_mm256_unpacklo_pd(xy02, xy13), _mm256_unpackhi_pd(xy02, xy13), _mm256_unpacklo_pd(zw02, zw13), _mm256_unpackhi_pd(zw02, zw13)]
     }
 }
 

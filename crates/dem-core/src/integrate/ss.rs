@@ -552,7 +552,25 @@ mod tests {
             let mut max = Maxima8::default();
             // SAFETY: AVX2 was detected; every slice holds n entries
             let stop = unsafe {
-                kick4::<true>(0, n, &mut x, &mut v, &mut w, &mut vp, &mut wp, f, t, &mass, &inertia, 0.5e-6, 1e-6, true, Some(&x_ref), &mut max, plain)
+                kick4::<true>(
+                    0,
+                    n,
+                    &mut x,
+                    &mut v,
+                    &mut w,
+                    &mut vp,
+                    &mut wp,
+                    f,
+                    t,
+                    &mass,
+                    &inertia,
+                    0.5e-6,
+                    1e-6,
+                    true,
+                    Some(&x_ref),
+                    &mut max,
+                    plain,
+                )
             };
             assert_eq!(stop, n);
             let bits = |s: &[V3]| s.iter().map(|q| q.map(f64::to_bits)).collect::<Vec<_>>();
