@@ -205,3 +205,48 @@ velocity = [{v:e}, 0.0, 0.0]
     let c = agree(&text, 20);
     assert!(c >= 10, "the pairs must come into contact within the first steps");
 }
+
+/// The wall contacts, which the batched kernel computes in the pair pass's lanes: the streams
+/// on an oscillating floor inside a spinning cylinder (its surface moving under the grains),
+/// under a spinning tapered cone, a tilted rectangle and a spinning shell, with friction and
+/// rolling resistance, each of Hooke's and Hertz's law.
+#[test]
+fn moving_and_curved_walls_agree_bit_for_bit() {
+    let walls = r#"
+[[wall]]
+type = "plane"
+orient = [0.0, 0.0, 1.0]
+oscillation-amplitude = 2.0e-4
+oscillation-frequency = 40.0
+[[wall]]
+type = "cylinder-finite"
+origin = [0.0075, 0.0075, 0.015]
+orient = [0.0, 0.0, 1.0]
+radius = 0.0115
+length = 0.03
+angular-speed = 20.0
+[[wall]]
+type = "cylinder-finite"
+origin = [0.0075, 0.0075, 0.028]
+orient = [0.0, 0.0, 1.0]
+radius = 0.0115
+length = 0.006
+taper = 0.5
+angular-speed = -20.0
+[[wall]]
+type = "rectangle"
+origin = [0.0075, 0.0075, 0.0265]
+vertex1 = [-0.004, 0.004, 0.001]
+vertex2 = [0.004, 0.004, -0.001]
+[[wall]]
+type = "shell"
+origin = [0.0075, 0.0075, 0.029]
+radius = 0.002
+angular-speed = -30.0
+"#;
+    let fric = "friction = 0.5\nrolling-friction = 0.05";
+    for text in [streams("", fric, "", walls), hertz(&streams("", fric, "", walls))] {
+        let c = agree(&text, 15000);
+        assert!(c > 300, "the streams must collide and pile up");
+    }
+}

@@ -529,7 +529,7 @@ impl Simulation {
         }
     }
 
-    /// Pass 2: walls, sums, and the integrator work of `mode`.
+    /// Pass 2: sums, and the integrator work of `mode`.
     fn finish_pass(&mut self, mode: Finish) -> FinishOut {
         let reach_next = self.reach_carries() && mode == Finish::KickDrift;
         let p = &mut self.particles;
@@ -538,20 +538,14 @@ impl Simulation {
             radius: &p.radius,
             mass: &p.mass,
             inertia: &p.inertia,
-            material: &p.material,
             nl: &self.nl,
-            walls: &self.walls,
             domain: &self.domain,
-            table: &self.table,
             gravity: self.gravity,
             dt: if mode == Finish::None { 0.0 } else { self.dt },
-            t: self.time,
-            v_max: self.v_max,
             mode,
             predict: self.damping_velocity == DampingVelocity::Predicted,
             frozen: self.special_walls.then_some(&self.frozen[..]),
             extra: self.extra.as_ref().map(|e| (&e.force[..], &e.torque[..])),
-            sub: self.sub.ctx(),
             reach_next,
         };
         let st = FinishState {

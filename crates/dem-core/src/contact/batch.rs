@@ -144,29 +144,31 @@ fn width() -> Width {
 /// The filled lanes' contacts (and those after them up to a multiple of eight). `FRICTION`:
 /// the tangential spring is on; `TRUNCATE`: on overflow it is truncated to the Coulomb limit
 /// (else reset to zero); `ROLL`: the rolling spring is on; `HERTZ`: the normal law is Hertz's
-/// (else Hooke's).
-pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
+/// (else Hooke's); `WALL`: the lanes are wall contacts, their geometry given ([`Batch`]'s
+/// `d`, `r2`, `rj` hold the normal, the overlap and the moment arm, `ri` and `mi` the
+/// particle's radius and mass, `wj` the wall's spin).
+pub(super) fn compute<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool, const WALL: bool>(b: &mut Batch, dt: f64) {
     match width() {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the machine has the feature (checked at run time).
-        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt) },
+        Width::Avx512 => unsafe { compute_avx512::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, dt) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: likewise.
-        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt) },
-        Width::Base => lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt),
+        Width::Avx2 => unsafe { compute_avx2::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, dt) },
+        Width::Base => lanes::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, dt),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
+fn compute_avx512<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool, const WALL: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, dt)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
-    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, dt)
+fn compute_avx2<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool, const WALL: bool>(b: &mut Batch, dt: f64) {
+    lanes::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, dt)
 }
 
 /// The gather of eight consecutive entries at once (an open box, no inert particles): the
@@ -531,32 +533,36 @@ fn into_plane(x: f64, y: f64, z: f64, nx: f64, ny: f64, nz: f64) -> (f64, f64, f
 /// `TangentialSpring::force` and `RollingSpring::torque`, written per lane with selects for
 /// branches.
 #[inline(always)]
-fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, dt: f64) {
+fn lanes<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool, const WALL: bool>(b: &mut Batch, dt: f64) {
     // the filled lanes, eight at a time (the lanes past `len` hold harmless numbers)
     for k0 in (0..b.len.min(LANES)).step_by(8) {
-        lanes8::<FRICTION, TRUNCATE, ROLL, HERTZ>(b, k0.min(LANES - 8), dt);
+        lanes8::<FRICTION, TRUNCATE, ROLL, HERTZ, WALL>(b, k0.min(LANES - 8), dt);
     }
 }
 
 /// [`lanes`] for lanes `k0..k0 + 8`.
 #[inline(always)]
-fn lanes8<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool>(b: &mut Batch, k0: usize, dt: f64) {
+fn lanes8<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HERTZ: bool, const WALL: bool>(b: &mut Batch, k0: usize, dt: f64) {
     for k in k0..k0 + 8 {
         let (dx, dy, dz) = (b.d[0][k], b.d[1][k], b.d[2][k]);
         let r2 = b.r2[k];
         let (ri, rj) = (b.ri[k], b.rj[k]);
-        // geometry
-        let dist = r2.sqrt();
-        let inv = dist * (1.0 / r2);
-        let pos = dist > 0.0;
-        let nx = if pos { dx * inv } else { 0.0 };
-        let ny = if pos { dy * inv } else { 0.0 };
-        let nz = if pos { dz * inv } else { 1.0 };
-        let x = (ri + rj) - dist;
-        let lp = ri - 0.5 * x;
-        let ln = rj - 0.5 * x;
         let (mi, mj) = (b.mi[k], b.mj[k]);
-        let mu = mi * mj / (mi + mj);
+        // geometry: a wall's as `Laws::wall` hands it to `contact` (the closest point's normal,
+        // the overlap, the distance as the moment arm; the particle's radius and mass as the
+        // reduced ones), or the pair's
+        let (nx, ny, nz, x, lp, ln, mu, r_eff) = if WALL {
+            (dx, dy, dz, r2, rj, 0.0, mi, ri)
+        } else {
+            let dist = r2.sqrt();
+            let inv = dist * (1.0 / r2);
+            let pos = dist > 0.0;
+            let nx = if pos { dx * inv } else { 0.0 };
+            let ny = if pos { dy * inv } else { 0.0 };
+            let nz = if pos { dz * inv } else { 1.0 };
+            let x = (ri + rj) - dist;
+            (nx, ny, nz, x, ri - 0.5 * x, rj - 0.5 * x, mi * mj / (mi + mj), ri * rj / (ri + rj))
+        };
         // u = dv + (n x w_i) l_p + (n x w_j) l_n
         let (wix, wiy, wiz) = (b.wi[0][k], b.wi[1][k], b.wi[2][k]);
         let (wjx, wjy, wjz) = (b.wj[0][k], b.wj[1][k], b.wj[2][k]);
@@ -573,7 +579,6 @@ fn lanes8<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HE
         let (a, bb) = (x0.max(0.0), x1.max(0.0));
         // the total normal force, C_N, and the tangent stiffnesses k_T and dF/dx of the spring
         let (fnorm, c_n, k_t, k_n_t) = if HERTZ {
-            let r_eff = ri * rj / (ri + rj);
             // Hertz::force at the overlap (whole step) or at the window's mid-overlap
             let xs = if full { x } else { 0.5 * a.max(bb) };
             let ah = (r_eff * xs).sqrt();
@@ -609,7 +614,6 @@ fn lanes8<const FRICTION: bool, const TRUNCATE: bool, const ROLL: bool, const HE
         // rolling spring (the twisting torque, off, adds zero)
         let mut m = [0.0; 3];
         if ROLL {
-            let r_eff = ri * rj / (ri + rj);
             let (wrx, wry, wrz) = (wix - wjx, wiy - wjy, wiz - wjz);
             let wd = (wrx * nx + wry * ny) + wrz * nz;
             let pw = [wrx - nx * wd, wry - ny * wd, wrz - nz * wd];

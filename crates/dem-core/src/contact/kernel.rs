@@ -103,24 +103,14 @@ pub struct FinishCtx<'a> {
     pub mass: &'a [f64],
     /// Moments of inertia.
     pub inertia: &'a [f64],
-    /// Material indices.
-    pub material: &'a [u32],
     /// Neighbour list of pass 1.
     pub nl: &'a NeighborList,
-    /// Walls.
-    pub walls: &'a [Wall],
     /// Box.
     pub domain: &'a Domain,
-    /// Pair parameters.
-    pub table: &'a PairTable,
     /// Uniform gravity.
     pub gravity: V3,
     /// Step, s (0: the springs are not stretched).
     pub dt: f64,
-    /// Time of the force evaluation, s.
-    pub t: f64,
-    /// Largest particle speed (reach of wall contacts that begin within the step).
-    pub v_max: f64,
     /// Integrator work after the sums.
     pub mode: Finish,
     /// Predict the dashpot velocities for the next step.
@@ -129,8 +119,6 @@ pub struct FinishCtx<'a> {
     pub frozen: Option<&'a [bool]>,
     /// Forces and torques of the scene's force modules (self-gravity, bonds, cohesion), if any.
     pub extra: Option<(&'a [V3], &'a [V3])>,
-    /// The hybrid's sub-stepped particles and their sub-step, as in [`ForceCtx::sub`].
-    pub sub: Option<(&'a [bool], f64)>,
     /// Write the next pair pass's reach records (a batched kernel only): set with a
     /// [`Finish::KickDrift`] after which nothing moves the particles before that pass.
     pub reach_next: bool,
@@ -461,6 +449,143 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         deep
     }
 
+    /// The wall contacts of block `c`'s particles, added to the block sums (`af`, `at`) after
+    /// its pairs, while the particles' numbers are still in a near cache (the particle pass
+    /// read them from farther: on the settle scene's packed pile a wall candidate cost that pass
+    /// several times what the contact law does). `wh`, `wt`: the block's wall histories and
+    /// touch flags.
+    #[allow(clippy::too_many_arguments)]
+    fn wall_block(
+        &self,
+        ctx: &ForceCtx,
+        placed: &[Placed],
+        c: usize,
+        n: usize,
+        wh: &mut [Hist<T, R, W>],
+        wt: &mut [bool],
+        af: &mut [V3],
+        at: &mut [V3],
+    ) {
+        let nl = ctx.nl;
+        let c0 = c * CHUNK;
+        let c1 = (c0 + CHUNK).min(n);
+        let (wall_base, wall_end) = (nl.wall_start[c0] as usize, nl.wall_start[c1] as usize);
+        // the block's candidate slots, by particle, then wall (most particles have none)
+        for g in wall_base..wall_end {
+            let i = nl.wall_owner[g] as usize;
+            let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
+            let (dt, impacts) = match ctx.sub {
+                Some((s, d)) if s[i] && ctx.dt > 0.0 => (d, false),
+                _ => (ctx.dt, true),
+            };
+            let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
+            match self.wall(&b, ctx.table, dt, ctx.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
+                Some((o, _)) => {
+                    af[i - c0] += o.f;
+                    at[i - c0] += o.tp;
+                    wt[slot] = true;
+                }
+                None if wt[slot] => {
+                    // the contact ended: forget its history
+                    wh[slot] = Default::default();
+                    wt[slot] = false;
+                }
+                None => {}
+            }
+        }
+    }
+
+    /// [`Self::wall_block`] in batches: each candidate's closest point, wall velocity and
+    /// parameters filled into a lane as the scalar path hands them to `contact`, the contact law
+    /// computed by the pair pass's lane arithmetic (its wall variant), the results added in the
+    /// scalar path's order: the same results, bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    fn wall_block_batched<const FRICTION: bool, const TRUNCATE: bool>(
+        &self,
+        ctx: &ForceCtx,
+        placed: &[Placed],
+        c: usize,
+        n: usize,
+        wh: &mut [Hist<T, R, W>],
+        wt: &mut [bool],
+        af: &mut [V3],
+        at: &mut [V3],
+    ) {
+        let nl = ctx.nl;
+        let c0 = c * CHUNK;
+        let c1 = (c0 + CHUNK).min(n);
+        let wall_base = nl.wall_start[c0] as usize;
+        let mut b = BATCH.take().unwrap_or_else(Batch::new);
+        b.len = 0;
+        let mut flush = |b: &mut Batch, wh: &mut [Hist<T, R, W>], wt: &mut [bool]| {
+            match (R::SPRING, N::HERTZ) {
+                (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false, true>(b, ctx.dt),
+                (true, false) => batch::compute::<FRICTION, TRUNCATE, true, false, true>(b, ctx.dt),
+                (false, true) => batch::compute::<FRICTION, TRUNCATE, false, true, true>(b, ctx.dt),
+                (true, true) => batch::compute::<FRICTION, TRUNCATE, true, true, true>(b, ctx.dt),
+            }
+            for k in 0..b.len {
+                let (slot, i) = (b.kk[k] as usize, b.i[k] as usize);
+                if !b.ok[k] {
+                    if wt[slot] {
+                        // the contact ended: forget its history
+                        wh[slot] = Default::default();
+                        wt[slot] = false;
+                    }
+                    continue;
+                }
+                let (f, tp, _) = batch::out(b, k);
+                af[i - c0] += f;
+                at[i - c0] += tp;
+                wt[slot] = true;
+                T::set_spring(&mut wh[slot].0, [b.s[0][k], b.s[1][k], b.s[2][k]]);
+                R::set_spring(&mut wh[slot].1, [b.th[0][k], b.th[1][k], b.th[2][k]]);
+            }
+            b.len = 0;
+        };
+        // the block's candidate slots, in the scalar path's order (by particle, then wall),
+        // without a test of every particle's row (most have no candidate wall)
+        let wall_end = nl.wall_start[c1] as usize;
+        for g in wall_base..wall_end {
+            let i = nl.wall_owner[g] as usize;
+            let (x, r, m, mat) = (ctx.pos[i], ctx.radius[i], ctx.mass[i], ctx.material[i]);
+            let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
+            let wall = &placed[w];
+            // as `Laws::wall`
+            let reach = r + (ctx.v_max + wall.normal_speed) * ctx.dt;
+            let Some(sp) = wall.closest(&x, reach) else {
+                if wt[slot] {
+                    wh[slot] = Default::default();
+                    wt[slot] = false;
+                }
+                continue;
+            };
+            let p = ctx.table.wall(w, mat);
+            let dv = ctx.vel[i] - wall.velocity_at(&sp.point);
+            let (s, th) = (T::spring(&wh[slot].0), R::spring(&wh[slot].1));
+            let l = b.len;
+            (b.kk[l], b.i[l], b.j[l]) = (slot as u32, i as u32, i as u32);
+            for a in 0..3 {
+                b.d[a][l] = sp.normal[a];
+                b.dv[a][l] = dv[a];
+                b.wi[a][l] = ctx.omega[i][a];
+                b.wj[a][l] = wall.spin[a];
+                b.s[a][l] = s[a];
+                b.th[a][l] = th[a];
+            }
+            (b.r2[l], b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (r - sp.dist, r, sp.dist, m, m);
+            (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
+            b.len = l + 1;
+            if b.len == LANES {
+                flush(&mut b, wh, wt);
+            }
+        }
+        if b.len > 0 {
+            flush(&mut b, wh, wt);
+        }
+        BATCH.set(Some(b));
+    }
+
     /// The batched pass's gather, `WIDTH` (8 or 4) entries at a time from entry `e` on while that
     /// many remain before `e1` ([`batch::gather8`] or [`batch::gather4`]), flushing full batches;
     /// leaves `e` at the first entry not gathered. Compiled for AVX2, so that the four-wide
@@ -718,10 +843,10 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
             (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
         }
         match (R::SPRING, N::HERTZ) {
-            (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false>(b, ctx.dt),
-            (true, false) => batch::compute::<FRICTION, TRUNCATE, true, false>(b, ctx.dt),
-            (false, true) => batch::compute::<FRICTION, TRUNCATE, false, true>(b, ctx.dt),
-            (true, true) => batch::compute::<FRICTION, TRUNCATE, true, true>(b, ctx.dt),
+            (false, false) => batch::compute::<FRICTION, TRUNCATE, false, false, false>(b, ctx.dt),
+            (true, false) => batch::compute::<FRICTION, TRUNCATE, true, false, false>(b, ctx.dt),
+            (false, true) => batch::compute::<FRICTION, TRUNCATE, false, true, false>(b, ctx.dt),
+            (true, true) => batch::compute::<FRICTION, TRUNCATE, true, true, false>(b, ctx.dt),
         }
         let (c0, c1) = (self.c0, self.c1);
         for k in 0..b.len {
@@ -766,6 +891,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.pair_hist.resize(m, Default::default());
         self.pair_out.resize(m, PairOut::default());
         self.touch.resize(m, false);
+        self.wall_hist.resize(nl.wall_ids.len(), Default::default());
+        self.wall_touch.resize(nl.wall_ids.len(), false);
+        let placed: Vec<Placed> = ctx.walls.iter().map(|w| w.at(ctx.t)).collect();
 
         // Pass 1, over pairs: each task owns the entries of a fixed block of CHUNK particles. A
         // pair inside the block adds its force to both particles' block sums at once (kept in the
@@ -775,12 +903,15 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let batched = self.batched();
         let entry_sizes = (0..n).step_by(CHUNK).map(|c0| (nl.start[(c0 + CHUNK).min(n)] - nl.start[c0]) as usize);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
+        let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes.clone())
             .into_iter()
             .zip(split_chunks(&mut self.pair_out, entry_sizes.clone()))
             .zip(split_chunks(&mut self.touch, entry_sizes))
             .zip(split_chunks(&mut sums.0[..n], sizes()))
             .zip(split_chunks(&mut sums.1[..n], sizes()))
+            .zip(split_chunks(&mut self.wall_hist, wall_sizes()))
+            .zip(split_chunks(&mut self.wall_touch, wall_sizes()))
             .enumerate()
             .collect();
         let k = self.laws;
@@ -791,15 +922,25 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         }
         let reach = &self.reach[..];
         let rule = k.tan.batch_rule();
-        let deep = ctx.team.map(tasks, |(c, ((((h, o), t), af), at))| match (batched, ctx.inert.is_some(), rule) {
-            (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),
-            (false, false, _) => k.pair_block::<false>(ctx, c, n, h, o, t, af, at),
-            (true, false, None) => k.pair_block_batched::<false, false, false>(ctx, c, n, h, o, t, af, at, reach),
-            (true, false, Some(false)) => k.pair_block_batched::<false, true, false>(ctx, c, n, h, o, t, af, at, reach),
-            (true, false, Some(true)) => k.pair_block_batched::<false, true, true>(ctx, c, n, h, o, t, af, at, reach),
-            (true, true, None) => k.pair_block_batched::<true, false, false>(ctx, c, n, h, o, t, af, at, reach),
-            (true, true, Some(false)) => k.pair_block_batched::<true, true, false>(ctx, c, n, h, o, t, af, at, reach),
-            (true, true, Some(true)) => k.pair_block_batched::<true, true, true>(ctx, c, n, h, o, t, af, at, reach),
+        let placed = &placed[..];
+        let deep = ctx.team.map(tasks, |(c, ((((((h, o), t), af), at), wh), wt))| {
+            let deep = match (batched, ctx.inert.is_some(), rule) {
+                (false, true, _) => k.pair_block::<true>(ctx, c, n, h, o, t, af, at),
+                (false, false, _) => k.pair_block::<false>(ctx, c, n, h, o, t, af, at),
+                (true, false, None) => k.pair_block_batched::<false, false, false>(ctx, c, n, h, o, t, af, at, reach),
+                (true, false, Some(false)) => k.pair_block_batched::<false, true, false>(ctx, c, n, h, o, t, af, at, reach),
+                (true, false, Some(true)) => k.pair_block_batched::<false, true, true>(ctx, c, n, h, o, t, af, at, reach),
+                (true, true, None) => k.pair_block_batched::<true, false, false>(ctx, c, n, h, o, t, af, at, reach),
+                (true, true, Some(false)) => k.pair_block_batched::<true, true, false>(ctx, c, n, h, o, t, af, at, reach),
+                (true, true, Some(true)) => k.pair_block_batched::<true, true, true>(ctx, c, n, h, o, t, af, at, reach),
+            };
+            match (batched, rule) {
+                (false, _) => k.wall_block(ctx, placed, c, n, wh, wt, af, at),
+                (true, None) => k.wall_block_batched::<false, false>(ctx, placed, c, n, wh, wt, af, at),
+                (true, Some(false)) => k.wall_block_batched::<true, false>(ctx, placed, c, n, wh, wt, af, at),
+                (true, Some(true)) => k.wall_block_batched::<true, true>(ctx, placed, c, n, wh, wt, af, at),
+            }
+            deep
         });
         let deep = deep.into_iter().flatten().min();
         times.pairs += t0.elapsed().as_secs_f64();
@@ -810,10 +951,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let t1 = Instant::now();
         let n = st.pos.len();
         let nl = c.nl;
-        let k = self.laws;
-        self.wall_hist.resize(nl.wall_ids.len(), Default::default());
-        self.wall_touch.resize(nl.wall_ids.len(), false);
-        let placed: Vec<Placed> = c.walls.iter().map(|w| w.at(c.t)).collect();
         // after a drift, the next pair pass's reach records, each run's as soon as it is kicked
         // (from the first-level cache, and no pass of their own)
         let write_reach = self.batched() && c.reach_next;
@@ -826,7 +963,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         let (out, touch) = (&self.pair_out, &self.touch);
         let have_ref = st.x_ref.len() == n;
-        let wall_sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (nl.wall_start[(c0 + FINISH_TASK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
             .into_iter()
             .zip(split_chunks(st.vel, sizes()))
@@ -835,8 +971,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             .zip(split_chunks(st.torque, sizes()))
             .zip(split_chunks(st.vp, sizes()))
             .zip(split_chunks(st.wp, sizes()))
-            .zip(split_chunks(&mut self.wall_hist, wall_sizes()))
-            .zip(split_chunks(&mut self.wall_touch, wall_sizes()))
             .zip(reach_parts)
             .enumerate()
             .collect();
@@ -849,9 +983,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         let (bad, v2, d2) = c
             .team
-            .map(tasks, |(ci, (((((((((xs, vs), ws), fs), ts), vps), wps), wh), wt), rr))| {
+            .map(tasks, |(ci, (((((((xs, vs), ws), fs), ts), vps), wps), rr))| {
                 let c0 = ci * FINISH_TASK;
-                let wall_base = nl.wall_start[c0] as usize;
                 let (mut bad, mut v2, mut d2) = (usize::MAX, 0.0f64, 0.0f64);
                 let drift = c.mode == Finish::KickDrift;
                 // this task's positions at the last build, if they match
@@ -860,8 +993,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let mut max = ss::Maxima8::default();
                 // where the four-wide kick runs between two steps (KickDrift, no force module),
                 // the sums below skip the particles it kicks (a run's whole groups of four) that
-                // have no candidate wall and no pair record (most of them: 70% of the settle
-                // scene's settled pile), flagged in `plain`, and the kick completes their sums
+                // have no pair record from an earlier block (most of them in the settle
+                // scene's packed pile), flagged in `plain`, and the kick completes their sums
                 // (F = g m + block sum, T = 0 + block sum) in its registers ([`ss::kick4`]).
                 // Their `fs` and `ts` keep the block sums until the next pair pass clears them;
                 // the last step of a call (Kick) completes every particle's, which the next
@@ -872,7 +1005,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let lean = false;
                 let mut plain = [false; FINISH_TASK];
                 // with `lean`, the particles whose sums are more than the block sums and gravity
-                // (a wall candidate or a cross-block record: the list's `special`) are visited
+                // (a cross-block record: the list's `special`) are visited
                 // from that list, the others not at all
                 let mut next = if lean { nl.special.partition_point(|&s| (s as usize) < c0) } else { 0 };
                 // in runs of FINISH_RUN particles, the sums and then the kicks of each, so that
@@ -882,35 +1015,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let grouped = s0 + (s1 - s0) / 4 * 4; // the four-wide kick takes s0..grouped
                     let mut sum = |a: usize| {
                         let i = c0 + a;
-                        let (g0, g1) = (nl.wall_start[i] as usize, nl.wall_start[i + 1] as usize);
                         let cross = nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize;
-                        let m = c.mass[i];
-                        let mut fi = c.gravity * m;
+                        let mut fi = c.gravity * c.mass[i];
                         let mut ti = V3::zeros();
-                        // wall contacts (most particles have no candidate wall)
-                        if g0 < g1 {
-                            let b = Body { x: xs[a], v: vps[a], w: wps[a], r: c.radius[i], m, mat: c.material[i] };
-                            let (wall_dt, impacts) = match c.sub {
-                                Some((s, d)) if s[i] && c.dt > 0.0 => (d, false),
-                                _ => (c.dt, true),
-                            };
-                            for g in g0..g1 {
-                                let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
-                                match k.wall(&b, c.table, wall_dt, c.v_max, w, &placed[w], &mut wh[slot], false, impacts) {
-                                    Some((o, _)) => {
-                                        fi += o.f;
-                                        ti += o.tp;
-                                        wt[slot] = true;
-                                    }
-                                    None if wt[slot] => {
-                                        // the contact ended: forget its history
-                                        wh[slot] = Default::default();
-                                        wt[slot] = false;
-                                    }
-                                    None => {}
-                                }
-                            }
-                        }
                         // pairs with partners in earlier blocks, in entry order
                         for &e in &nl.cross_entry[cross] {
                             let e = e as usize;
@@ -919,7 +1026,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                                 ti += out[e].tj;
                             }
                         }
-                        // pairs within the block, and this particle's own pairs (pass 1's block sums)
+                        // pairs within the block, this particle's own pairs and its wall contacts
+                        // (pass 1's block sums)
                         fi += fs[a];
                         ti += ts[a];
                         if let Some((ef, et)) = c.extra {
@@ -969,11 +1077,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                                     }
                                     (_, true) => {
                                         let plain = lean.then_some((&plain[..], c.gravity));
-                                        ss::kick4::<true>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, plain)
+                                        ss::kick4::<true>(
+                                            a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, plain,
+                                        )
                                     }
-                                    (_, false) => {
-                                        ss::kick4::<false>(a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, None)
-                                    }
+                                    (_, false) => ss::kick4::<false>(
+                                        a0, end, xs, vs, ws, vps, wps, fs, ts, m, inertia, h, c.dt, c.predict, x_ref, &mut max, None,
+                                    ),
                                 }
                             };
                             if stop + kick_width > s1 {

@@ -43,9 +43,13 @@ pub struct NeighborList {
     pub wall_start: Vec<u32>,
     /// Wall index of each candidate slot.
     pub wall_ids: Vec<u32>,
-    /// The particles with a wall candidate or a cross-block entry, in increasing order: those
-    /// whose force the particle pass sums itself (for the others, the pair pass's block sums and
-    /// gravity are the whole force).
+    /// Particle of each candidate slot (the row `wall_start` puts it in), for the wall pass,
+    /// which walks the slots rather than every particle's row.
+    pub wall_owner: Vec<u32>,
+    /// The particles with a cross-block entry (a pair reaching from an earlier block), in
+    /// increasing order: those whose force the particle pass sums itself (for the others, the
+    /// pair pass's block sums, which hold their wall contacts too, and gravity are the whole
+    /// force).
     pub special: Vec<u32>,
     /// Wall origins at the last build.
     wall_ref: Vec<V3>,
@@ -152,7 +156,8 @@ impl NeighborList {
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
         self.owner = owner_index(&start);
         (self.cross_start, self.cross_entry) = cross_index(&start, &self.rev_start, &self.rev_entry);
-        self.special = special_index(&wall_start, &self.cross_start);
+        self.special = special_index(&self.cross_start);
+        self.wall_owner = owner_index(&wall_start);
         self.x_ref.clear();
         self.x_ref.extend_from_slice(pos);
         self.builds += 1;
@@ -207,7 +212,8 @@ impl NeighborList {
         (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.rev_start, &self.rev_entry);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
-        self.special = special_index(&self.wall_start, &self.cross_start);
+        self.wall_owner = owner_index(&self.wall_start);
+        self.special = special_index(&self.cross_start);
         if self.x_ref.len() == n {
             let mut x_ref = vec![V3::zeros(); n];
             for (old, &new) in inv.iter().enumerate() {
@@ -325,10 +331,10 @@ fn merge_map(start: &[u32], ids: &[u32], old_start: &[u32], old_ids: &[u32]) -> 
     map
 }
 
-/// The particles with a wall candidate or a cross-block entry ([`NeighborList::special`]).
-fn special_index(wall_start: &[u32], cross_start: &[u32]) -> Vec<u32> {
-    let n = wall_start.len().min(cross_start.len()).saturating_sub(1);
-    (0..n).filter(|&i| wall_start[i] < wall_start[i + 1] || cross_start[i] < cross_start[i + 1]).map(|i| i as u32).collect()
+/// The particles with a cross-block entry ([`NeighborList::special`]).
+fn special_index(cross_start: &[u32]) -> Vec<u32> {
+    let n = cross_start.len().saturating_sub(1);
+    (0..n).filter(|&i| cross_start[i] < cross_start[i + 1]).map(|i| i as u32).collect()
 }
 
 #[cfg(test)]
@@ -337,7 +343,7 @@ mod tests {
     use crate::rng::Rng;
     use crate::walls::Geometry;
 
-    /// The particles with a wall candidate or a cross-block entry, from the lists themselves.
+    /// The particles with a cross-block entry, from the lists themselves.
     fn special_by_definition(nl: &NeighborList) -> Vec<u32> {
         let n = nl.start.len() - 1;
         let mut crossing = vec![false; n];
@@ -349,11 +355,11 @@ mod tests {
                 }
             }
         }
-        (0..n).filter(|&i| nl.wall_start[i] < nl.wall_start[i + 1] || crossing[i]).map(|i| i as u32).collect()
+        (0..n).filter(|&i| crossing[i]).map(|i| i as u32).collect()
     }
 
     #[test]
-    fn special_lists_the_particles_with_walls_or_cross_block_pairs_after_builds_and_renumbering() {
+    fn special_lists_the_particles_with_cross_block_pairs_after_builds_and_renumbering() {
         // 3000 particles in a box over a floor: three pair blocks, some particles near the floor
         let mut rng = Rng::new(3);
         let n = 3000;
@@ -364,7 +370,9 @@ mod tests {
         nl.build(&pos, &radius, &Domain::open(), &[floor], 0.0, &vec![false; n]);
         let expected = special_by_definition(&nl);
         assert!(expected.len() > 100 && expected.len() < n - 100, "a test with both kinds: {} special", expected.len());
-        assert!(nl.wall_start.windows(2).any(|w| w[0] < w[1]) && !nl.cross_entry.is_empty());
+        // some particles with a candidate wall but no cross-block pair, which are not special
+        let walls_only = (0..n).filter(|&i| nl.wall_start[i] < nl.wall_start[i + 1] && expected.binary_search(&(i as u32)).is_err()).count();
+        assert!(walls_only > 10 && !nl.cross_entry.is_empty(), "{walls_only} particles with walls alone");
         assert_eq!(nl.special, expected);
         // a renumbering (reversed order) moves them with their particles
         let inv: Vec<u32> = (0..n as u32).rev().collect();
