@@ -1,6 +1,6 @@
 //! A team of threads for the two parallel passes of a step.
 //!
-//! A step of soft spheres is two short parallel passes (pairs, then walls, sums and kicks), about
+//! A step of soft spheres is two short parallel passes (pairs and walls, then sums and kicks), about
 //! 200 us each at 10^4 particles on two threads. Under rayon's work stealing, which thread takes
 //! which block changes from pass to pass, so half the particles a thread reads were written by
 //! the other core in the pass before: measured on the settle scene with two threads, the threads

@@ -24,7 +24,7 @@ thread_local! {
 
 /// Particles per task of pass 2 (its sums do not depend on how it is cut). 1024 against 256: the
 /// pass 4% cheaper on one thread (segment C of the settle scene) and no dearer on two (segments
-/// A and C), though the cost per particle varies (wall contacts, cross-block pairs).
+/// A and C), though the cost per particle varies (cross-block pairs; then wall contacts too).
 const FINISH_TASK: usize = 1024;
 
 /// Particles of a task whose sums pass 2 completes before it kicks them, so that the sums are
@@ -185,13 +185,14 @@ pub struct ContactRecord {
 
 /// The per-scene contact kernel behind one virtual call per step.
 pub trait StepKernel: Send + Sync {
-    /// Pass 1: every pair contact force, into the kernel's pair buffers.
+    /// Pass 1: every pair and wall contact force, into the kernel's pair buffers and block sums.
     /// Returns the first pair (lowest i, then j) overlapping by more than
     /// [`crate::OVERLAP_LIMIT`] of its smaller radius, if any: the step is unstable.
     ///
     /// Each block's sums go into `sums` (force, torque), which pass 2 completes.
     fn pairs(&mut self, ctx: &ForceCtx, sums: (&mut [V3], &mut [V3]), times: &mut StageTimes) -> Option<(u32, u32)>;
-    /// Pass 2, per particle: wall contacts, gravity and the pair sums in a fixed order into
+    /// Pass 2, per particle: gravity, the records of pairs from earlier blocks and the block sums
+    /// (its own pairs and wall contacts) in a fixed order into
     /// `force` and `torque`, then the integrator's kicks and drift as `mode` says.
     fn finish(&mut self, ctx: &FinishCtx, st: FinishState, times: &mut StageTimes) -> FinishOut;
     /// Carries contact history over a neighbour-list rebuild.
@@ -449,11 +450,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         deep
     }
 
-    /// The wall contacts of block `c`'s particles, added to the block sums (`af`, `at`) after
-    /// its pairs, while the particles' numbers are still in a near cache (the particle pass
-    /// read them from farther: on the settle scene's packed pile a wall candidate cost that pass
-    /// several times what the contact law does). `wh`, `wt`: the block's wall histories and
-    /// touch flags.
+    /// The wall contacts of block `c`'s particles by the scalar laws, added to the block sums
+    /// (`af`, `at`) after its pairs (the batched kernel's are [`Self::wall_block_batched`]).
+    /// `wh`, `wt`: the block's wall histories and touch flags.
     #[allow(clippy::too_many_arguments)]
     fn wall_block(
         &self,
