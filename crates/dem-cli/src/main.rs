@@ -485,10 +485,10 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
         }
         if !sim.is_hard() {
             if sim.is_hybrid() {
-                out!("  (hybrid: the impact prediction is in pairs, the impacts in walls+sums+kick, the event-driven drift in drift)");
+                out!("  (hybrid: the impact prediction is in pairs, the impacts in sums+kick, the event-driven drift in drift)");
             }
             out!(
-                "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs {:.4} us, walls+sums+kick {:.4} us",
+                "  per particle-step: drift {:.4} us, neighbour {:.4} us ({} builds), pairs+walls {:.4} us, sums+kick {:.4} us",
                 us(t.drift),
                 us(t.neighbor),
                 sim.neighbor_builds(),
