@@ -10,7 +10,7 @@ use crate::material::{NormalLaw, Overflow, PairParams, PairTable};
 use crate::neighbor::{NeighborList, OldList, Renumbering};
 use crate::state::V3;
 use crate::team::Team;
-use crate::walls::{Placed, Wall};
+use crate::walls::{Placed, SurfacePoint, Wall};
 use std::time::Instant;
 
 /// Particles per block of the pair pass ([`crate::neighbor::PAIR_BLOCK`]).
@@ -547,32 +547,28 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let wall_end = nl.wall_start[c1] as usize;
         for g in wall_base..wall_end {
             let i = nl.wall_owner[g] as usize;
-            let (x, r, m, mat) = (ctx.pos[i], ctx.radius[i], ctx.mass[i], ctx.material[i]);
+            let body = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
             let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
             let wall = &placed[w];
-            // as `Laws::wall`
-            let reach = r + (ctx.v_max + wall.normal_speed) * ctx.dt;
-            let Some(sp) = wall.closest(&x, reach) else {
+            let Some((sp, p, dv)) = wall_point(&body, ctx.table, ctx.dt, ctx.v_max, w, wall) else {
                 if wt[slot] {
                     wh[slot] = Default::default();
                     wt[slot] = false;
                 }
                 continue;
             };
-            let p = ctx.table.wall(w, mat);
-            let dv = ctx.vel[i] - wall.velocity_at(&sp.point);
             let (s, th) = (T::spring(&wh[slot].0), R::spring(&wh[slot].1));
             let l = b.len;
             (b.kk[l], b.i[l], b.j[l]) = (slot as u32, i as u32, i as u32);
             for a in 0..3 {
                 b.d[a][l] = sp.normal[a];
                 b.dv[a][l] = dv[a];
-                b.wi[a][l] = ctx.omega[i][a];
+                b.wi[a][l] = body.w[a];
                 b.wj[a][l] = wall.spin[a];
                 b.s[a][l] = s[a];
                 b.th[a][l] = th[a];
             }
-            (b.r2[l], b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (r - sp.dist, r, sp.dist, m, m);
+            (b.r2[l], b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (body.r - sp.dist, body.r, sp.dist, body.m, body.m);
             (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
             b.len = l + 1;
             if b.len == LANES {
@@ -787,13 +783,22 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         e: bool,
         impacts: bool,
     ) -> Option<(Out, f64)> {
-        let reach = b.r + (v_max + wall.normal_speed) * dt;
-        let sp = wall.closest(&b.x, reach)?;
+        let (sp, p, dv) = wall_point(b, table, dt, v_max, w, wall)?;
         let x = b.r - sp.dist;
-        let p = table.wall(w, b.mat);
-        let dv = b.v - wall.velocity_at(&sp.point);
         self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, b.r, dt, h, p, e, impacts).map(|o| (o, x))
     }
+}
+
+/// What a wall contact needs besides the particle, if the wall is within reach (its radius and
+/// the largest speeds over the step): the closest surface point, the pair parameters and the
+/// particle's velocity relative to the wall's material at that point. Shared by the scalar law
+/// ([`Laws::wall`]) and the batched fill ([`Laws::wall_block_batched`]).
+#[inline(always)]
+fn wall_point<'t>(b: &Body, table: &'t PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed) -> Option<(SurfacePoint, &'t PairParams, V3)> {
+    let reach = b.r + (v_max + wall.normal_speed) * dt;
+    let sp = wall.closest(&b.x, reach)?;
+    let dv = b.v - wall.velocity_at(&sp.point);
+    Some((sp, table.wall(w, b.mat), dv))
 }
 
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
