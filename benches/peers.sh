@@ -9,9 +9,9 @@
 #          benches/peers.sh rounds [K]             (default K = 3)
 # `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
 # thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios (the
-# whole run's, and segments A/B/C's) and the whole run's medians: on a shared machine whose speed
-# drifts from minute to minute, the runs of one round are minutes apart, not the tens of minutes
-# of `all`.
+# whole run's, and segments A/B/C's), the whole run's medians, and the ratio of each code's
+# quickest run: on a shared machine whose speed drifts from minute to minute, the runs of one
+# round are minutes apart, not the tens of minutes of `all`.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 peers="$root/../shared/peers"
@@ -76,6 +76,9 @@ if [ "$what" = rounds ]; then
     awk -v t="threads=$t" '$3 == t { split($6, f, "="); print f[2] }' "$work/rounds.txt" | sort -g |
       awk -v t="$t" '{ v[NR] = $1 } END { m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
                      printf "MEDIAN dem/LAMMPS-20220106 threads=ranks=%d: %.3f over %d rounds (target <= 0.5)\n", t, m, NR }'
+    # each code's quickest run of the sitting, the least disturbed by the machine's other tenants
+    awk -v t="threads=$t" -v n="$t" '$3 == t { split($4, d, "="); split($5, l, "="); if (!k++ || d[2] < dm) dm = d[2]; if (k == 1 || l[2] < lm) lm = l[2] }
+      END { printf "QUICKEST dem/LAMMPS-20220106 threads=ranks=%d: %.3f (dem %s, LAMMPS %s us per particle-step, quickest of %d rounds each)\n", n, dm / lm, dm, lm, k }' "$work/rounds.txt"
   done
   exit 0
 fi
