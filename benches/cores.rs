@@ -76,10 +76,13 @@ fn alone_and_paired(f: fn(usize) -> f64, reps: usize) -> (f64, f64) {
     (one, t0.elapsed().as_secs_f64())
 }
 
+/// A loop to time: its name, the loop (its argument the iterations) and the iterations.
+type Loop = (&'static str, fn(usize) -> f64, usize);
+
 fn main() {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("threads available: {cores}");
-    let loops: [(&str, fn(usize) -> f64, usize); 4] = [
+    let loops: [Loop; 4] = [
         ("dependent square roots (latency)", chain, 20_000_000),
         ("16 multiply-add chains (FP throughput)", throughput, 10_000_000),
         ("load-multiply-add-store, 8 kB (L1 loads and stores)", stream, 200_000),

@@ -192,6 +192,7 @@ impl PairTable {
         let n = self.n;
         self.walls = Vec::with_capacity(walls.len() * n);
         for w in walls {
+            #[allow(clippy::needless_range_loop)] // `a` is the material index, not only into `materials`
             for a in 0..n {
                 let mut p = *self.get(a as u32, w.material.unwrap_or(a as u32));
                 if let Some(et) = w.tangential_restitution {

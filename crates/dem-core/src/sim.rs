@@ -651,7 +651,7 @@ impl Simulation {
         let sort = self.may_renumber();
         // the numbering of the last renumbering (slot k holds particle order[k]), unless the
         // call's first step renumbers anew
-        if sort && self.step_count % self.sort_every != 0 {
+        if sort && !self.step_count.is_multiple_of(self.sort_every) {
             if let Some(order) = self.order.clone() {
                 if order.len() == self.particles.len() {
                     self.renumber(&order);
@@ -767,7 +767,7 @@ impl Simulation {
         for k in 0..n {
             self.v_max = v_max;
             self.time = (self.step_count + 1) as f64 * self.dt;
-            let sorted = sort && self.step_count % self.sort_every == 0;
+            let sorted = sort && self.step_count.is_multiple_of(self.sort_every);
             if sorted {
                 self.renumber(&self.space_order());
                 self.order = Some(self.particles.id.iter().map(|&id| id as u32).collect());

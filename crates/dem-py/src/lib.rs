@@ -48,7 +48,7 @@ fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml_edit::Value> {
         for (k, x) in d.iter() {
             let k: String = k.extract()?;
             let x = to_toml(&x, &format!("{key}.{k}"))?;
-            t.insert(&k.replace('_', "-"), x);
+            t.insert(k.replace('_', "-"), x);
         }
         return Ok(toml_edit::Value::InlineTable(t));
     }

@@ -31,7 +31,7 @@ use crate::state::V3;
 pub(super) const LANES: usize = 64;
 
 // the contact arithmetic runs eight lanes at a time ([`lanes`])
-const _: () = assert!(LANES % 8 == 0);
+const _: () = assert!(LANES.is_multiple_of(8));
 
 /// A particle's position and reach radius ([`super::kernel`]'s `reach_radii`) in one aligned
 /// record of 32 bytes, `[x, y, z, reach]`: the gather's reach test reads one record (one load,

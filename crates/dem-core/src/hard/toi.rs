@@ -97,6 +97,7 @@ pub const MAX_ITERATIONS: usize = 64;
 /// ball) and of convex ones (a straight line passing a curved surface) alike. A bracket holding
 /// three roots (in, out and in again within one probe distance) would be resolved to one of them.
 pub fn first_root(eval: impl Fn(f64) -> Gap, lipschitz: f64, t_max: f64, tol: f64) -> Hit {
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN fails the test too
     if !(lipschitz > 0.0) {
         return Hit::None;
     }
@@ -199,7 +200,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         // a gap that dips below zero twice (enter at 1, leave at 2, enter at 3): the first
-        let eval = |t: f64| Gap { f: (t - 1.0) * (t - 2.0) * (t - 3.0) * -1.0, df: -(3.0 * t * t - 12.0 * t + 11.0) };
+        let eval = |t: f64| Gap { f: -((t - 1.0) * (t - 2.0) * (t - 3.0)), df: -(3.0 * t * t - 12.0 * t + 11.0) };
         match first_root(eval, 11.0, 4.0, 1e-13) {
             Hit::At(t) => assert!((t - 1.0).abs() < 1e-10, "{t}"),
             other => panic!("{other:?}"),

@@ -189,6 +189,7 @@ impl NeighborList {
         }
         pairs.sort_unstable_by_key(|&(a, b, ..)| (a, b));
         let mut walls: Vec<(u32, u32, u32)> = Vec::with_capacity(self.wall_ids.len());
+        #[allow(clippy::needless_range_loop)] // `i` indexes the rows too
         for i in 0..n {
             for g in self.wall_start[i] as usize..self.wall_start[i + 1] as usize {
                 walls.push((inv[i], self.wall_ids[g], g as u32));

@@ -60,6 +60,7 @@ pub fn particle_colors(sim: &Simulation, by: ColorBy) -> Vec<[f64; 3]> {
         let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
         let lo = if from_zero { 0.0 } else { lo };
         let span = hi - lo;
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN fails the test too
         if !(span > 1e-9 * hi.abs().max(lo.abs())) {
             return vec![ramp(0.5); vals.len()];
         }

@@ -402,7 +402,7 @@ fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
                 let per_axis: Vec<f64> = (0..3).map(|k| ((hi[k] - lo[k]) / l.spacing + 1e-9).floor()).collect();
                 let sites: f64 = per_axis.iter().product();
                 let counts: Vec<usize> = per_axis.iter().map(|&x| x.min(5e7) as usize).collect();
-                if c.check(sites >= 1.0 && sites <= 5e7, key("lattice.max"), format!("gives {sites:.3e} sites; allowed 1 to 5e7")) {
+                if c.check((1.0..=5e7).contains(&sites), key("lattice.max"), format!("gives {sites:.3e} sites; allowed 1 to 5e7")) {
                     for kz in 0..counts[2] {
                         for ky in 0..counts[1] {
                             for kx in 0..counts[0] {
@@ -1075,6 +1075,7 @@ fn place_random(rng: &mut Rng, region: &Region, radii: &[f64], old_pos: &[V3], o
     let (lo, hi) = region.bounds(0.0);
     let h = 2.0 * rmax;
     let cells: f64 = (0..3).map(|k| ((hi[k] - lo[k]) / h).floor().max(1.0)).product();
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN fails the test too
     if !(cells <= 1e8) {
         return Err(usize::MAX); // more than 1e8 particle-sized cells: too large to fill this way
     }
