@@ -547,10 +547,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let wall_end = nl.wall_start[c1] as usize;
         for g in wall_base..wall_end {
             let i = nl.wall_owner[g] as usize;
-            let body = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
+            // the velocities, spin and mass are read only for a candidate within reach
+            let (x, r) = (ctx.pos[i], ctx.radius[i]);
             let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
             let wall = &placed[w];
-            let Some((sp, p, dv)) = wall_point(&body, ctx.table, ctx.dt, ctx.v_max, w, wall) else {
+            let Some((sp, p, dv)) = wall_point(&x, r, ctx.material[i], || ctx.vel[i], ctx.table, ctx.dt, ctx.v_max, w, wall) else {
                 if wt[slot] {
                     wh[slot] = Default::default();
                     wt[slot] = false;
@@ -563,12 +564,13 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             for a in 0..3 {
                 b.d[a][l] = sp.normal[a];
                 b.dv[a][l] = dv[a];
-                b.wi[a][l] = body.w[a];
+                b.wi[a][l] = ctx.omega[i][a];
                 b.wj[a][l] = wall.spin[a];
                 b.s[a][l] = s[a];
                 b.th[a][l] = th[a];
             }
-            (b.r2[l], b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (body.r - sp.dist, body.r, sp.dist, body.m, body.m);
+            let m = ctx.mass[i];
+            (b.r2[l], b.ri[l], b.rj[l], b.mi[l], b.mj[l]) = (r - sp.dist, r, sp.dist, m, m);
             (b.k_n[l], b.k_t[l], b.damp[l], b.ct[l], b.mu_s[l], b.mu_r[l]) = (p.k_n, p.k_t, p.damp_n, p.ct_frac, p.mu_s, p.mu_r);
             b.len = l + 1;
             if b.len == LANES {
@@ -783,22 +785,34 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         e: bool,
         impacts: bool,
     ) -> Option<(Out, f64)> {
-        let (sp, p, dv) = wall_point(b, table, dt, v_max, w, wall)?;
+        let (sp, p, dv) = wall_point(&b.x, b.r, b.mat, || b.v, table, dt, v_max, w, wall)?;
         let x = b.r - sp.dist;
         self.contact(sp.normal, x, sp.dist, 0.0, dv, b.w, wall.spin, b.r, b.m, b.r, dt, h, p, e, impacts).map(|o| (o, x))
     }
 }
 
-/// What a wall contact needs besides the particle, if the wall is within reach (its radius and
-/// the largest speeds over the step): the closest surface point, the pair parameters and the
-/// particle's velocity relative to the wall's material at that point. Shared by the scalar law
-/// ([`Laws::wall`]) and the batched fill ([`Laws::wall_block_batched`]).
+/// What a wall contact needs besides the particle (at `x`, of radius `r` and material `mat`), if
+/// the wall is within reach (its radius and the largest speeds over the step): the closest
+/// surface point, the pair parameters and the particle's velocity (`v`, read only then)
+/// relative to the wall's material at that point. Shared by the scalar law ([`Laws::wall`]) and
+/// the batched fill ([`Laws::wall_block_batched`]).
 #[inline(always)]
-fn wall_point<'t>(b: &Body, table: &'t PairTable, dt: f64, v_max: f64, w: usize, wall: &Placed) -> Option<(SurfacePoint, &'t PairParams, V3)> {
-    let reach = b.r + (v_max + wall.normal_speed) * dt;
-    let sp = wall.closest(&b.x, reach)?;
-    let dv = b.v - wall.velocity_at(&sp.point);
-    Some((sp, table.wall(w, b.mat), dv))
+#[allow(clippy::too_many_arguments)]
+fn wall_point<'t>(
+    x: &V3,
+    r: f64,
+    mat: u32,
+    v: impl FnOnce() -> V3,
+    table: &'t PairTable,
+    dt: f64,
+    v_max: f64,
+    w: usize,
+    wall: &Placed,
+) -> Option<(SurfacePoint, &'t PairParams, V3)> {
+    let reach = r + (v_max + wall.normal_speed) * dt;
+    let sp = wall.closest(x, reach)?;
+    let dv = v() - wall.velocity_at(&sp.point);
+    Some((sp, table.wall(w, mat), dv))
 }
 
 /// Where a batch's results go: the block's history, records and sums, as in [`Laws::pair_block`].
