@@ -77,7 +77,7 @@ if [ "$what" = rounds ]; then
       awk -v t="$t" '{ v[NR] = $1 } END { m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
                      printf "MEDIAN dem/LAMMPS-20220106 threads=ranks=%d: %.3f over %d rounds (target <= 0.5)\n", t, m, NR }'
     # each code's quickest run of the sitting, the least disturbed by the machine's other tenants
-    awk -v t="threads=$t" -v n="$t" '$3 == t { split($4, d, "="); split($5, l, "="); if (!k++ || d[2] < dm) dm = d[2]; if (k == 1 || l[2] < lm) lm = l[2] }
+    awk -v t="threads=$t" -v n="$t" '$3 == t { split($4, d, "="); split($5, l, "="); k++; if (k == 1 || d[2] < dm) dm = d[2]; if (k == 1 || l[2] < lm) lm = l[2] }
       END { printf "QUICKEST dem/LAMMPS-20220106 threads=ranks=%d: %.3f (dem %s, LAMMPS %s us per particle-step, quickest of %d rounds each)\n", n, dm / lm, dm, lm, k }' "$work/rounds.txt"
   done
   exit 0
