@@ -45,6 +45,12 @@ impl Reach {
     pub fn radius(&self) -> f64 {
         self.0[3]
     }
+
+    /// The position, m: the particle's, bit for bit.
+    #[inline(always)]
+    pub fn position(&self) -> V3 {
+        V3::new(self.0[0], self.0[1], self.0[2])
+    }
 }
 
 /// Inputs and results of one batch, a quantity per array.

@@ -497,7 +497,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
     /// [`Self::wall_block`] in batches: each candidate's closest point, wall velocity and
     /// parameters filled into a lane as the scalar path hands them to `contact`, the contact law
     /// computed by the pair pass's lane arithmetic (its wall variant), the results added in the
-    /// scalar path's order: the same results, bit for bit.
+    /// scalar path's order: the same results, bit for bit. The positions are read from the
+    /// pair pass's reach records (`reach`), which hold them bit for bit.
     #[allow(clippy::too_many_arguments)]
     fn wall_block_batched<const FRICTION: bool, const TRUNCATE: bool>(
         &self,
@@ -509,6 +510,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         wt: &mut [bool],
         af: &mut [V3],
         at: &mut [V3],
+        reach: &[Reach],
     ) {
         let nl = ctx.nl;
         let c0 = c * CHUNK;
@@ -547,8 +549,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let wall_end = nl.wall_start[c1] as usize;
         for g in wall_base..wall_end {
             let i = nl.wall_owner[g] as usize;
-            // the velocities, spin and mass are read only for a candidate within reach
-            let (x, r) = (ctx.pos[i], ctx.radius[i]);
+            // the position from the particle's reach record, which the block's pair gather has
+            // just read (`ctx.pos` was last written by the previous step's kick, and is further
+            // out in the caches); the velocities, spin and mass only for a candidate within reach
+            let (x, r) = (reach[i].position(), ctx.radius[i]);
             let (w, slot) = (nl.wall_ids[g] as usize, g - wall_base);
             let wall = &placed[w];
             let Some((sp, p, dv)) = wall_point(&x, r, ctx.material[i], || ctx.vel[i], ctx.table, ctx.dt, ctx.v_max, w, wall) else {
@@ -954,9 +958,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             };
             match (batched, rule) {
                 (false, _) => k.wall_block(ctx, placed, c, n, wh, wt, af, at),
-                (true, None) => k.wall_block_batched::<false, false>(ctx, placed, c, n, wh, wt, af, at),
-                (true, Some(false)) => k.wall_block_batched::<true, false>(ctx, placed, c, n, wh, wt, af, at),
-                (true, Some(true)) => k.wall_block_batched::<true, true>(ctx, placed, c, n, wh, wt, af, at),
+                (true, None) => k.wall_block_batched::<false, false>(ctx, placed, c, n, wh, wt, af, at, reach),
+                (true, Some(false)) => k.wall_block_batched::<true, false>(ctx, placed, c, n, wh, wt, af, at, reach),
+                (true, Some(true)) => k.wall_block_batched::<true, true>(ctx, placed, c, n, wh, wt, af, at, reach),
             }
             deep
         });
