@@ -82,6 +82,15 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
         sorted[fill[c as usize] as usize] = i as u32;
         fill[c as usize] += 1;
     }
+    // the particles' positions and radii in cell order: a cell's particles are then read in one
+    // sweep, not each through `sorted` into `pos` and `radius`
+    let by_cell: Vec<[f64; 4]> = sorted
+        .iter()
+        .map(|&j| {
+            let (x, r) = (pos[j as usize], radius[j as usize]);
+            [x.x, x.y, x.z, r]
+        })
+        .collect();
     let offsets = |k: usize| -> &'static [i64] {
         if dims[k] == 1 {
             &[0]
@@ -105,15 +114,9 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                     continue;
                 }
                 let c = cell_of(&pos[i]);
-                let mut visit = |j: u32| {
-                    if j as usize <= i || skipped(j as usize) {
-                        return;
-                    }
-                    let cut = radius[i] + radius[j as usize] + skin;
-                    if domain.delta(&pos[i], &pos[j as usize]).norm_squared() < cut * cut {
-                        list.push(j);
-                    }
-                };
+                // the runs of the cell order that hold the neighbouring cells' particles
+                let mut runs = [(0u32, 0u32); 27];
+                let mut nruns = 0;
                 // hashed cells: two neighbouring cells may share a bucket; scan each bucket once
                 let mut seen = [usize::MAX; 27];
                 let mut nseen = 0;
@@ -127,10 +130,11 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                         };
                         if rows {
                             // the dense grid's neighbouring cells along x are consecutive buckets,
-                            // so their particles one run of `sorted`
+                            // so their particles one run
                             let row = bucket([0, y, z]);
                             let (x0, x1) = (c[0].saturating_sub(1) as usize, (c[0] + 1).min(dims[0] - 1) as usize);
-                            sorted[cstart[row + x0] as usize..cstart[row + x1 + 1] as usize].iter().for_each(|&j| visit(j));
+                            runs[nruns] = (cstart[row + x0], cstart[row + x1 + 1]);
+                            nruns += 1;
                             continue;
                         }
                         for &dx in offsets(0) {
@@ -145,7 +149,21 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
                                 seen[nseen] = f;
                                 nseen += 1;
                             }
-                            sorted[cstart[f] as usize..cstart[f + 1] as usize].iter().for_each(|&j| visit(j));
+                            runs[nruns] = (cstart[f], cstart[f + 1]);
+                            nruns += 1;
+                        }
+                    }
+                }
+                // the particle at place k of the cell order is a partner if it is near and comes
+                // after i (one branch on both, seldom taken, so well guessed)
+                let (xi, ri) = (pos[i], radius[i]);
+                for &(a, b) in &runs[..nruns] {
+                    for k in a as usize..b as usize {
+                        let (j, p) = (sorted[k], &by_cell[k]);
+                        let cut = ri + p[3] + skin;
+                        let near = domain.delta(&xi, &V3::new(p[0], p[1], p[2])).norm_squared() < cut * cut;
+                        if near & (j as usize > i) && !skipped(j as usize) {
+                            list.push(j);
                         }
                     }
                 }
