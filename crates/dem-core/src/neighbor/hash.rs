@@ -85,7 +85,8 @@ pub fn build_half_list(pos: &[V3], radius: &[f64], domain: &Domain, skin: f64, s
     // the particles' positions and radii in cell order: a cell's particles are then read in one
     // sweep, not each through `sorted` into `pos` and `radius`
     let by_cell: Vec<[f64; 4]> = sorted
-        .iter()
+        .par_iter()
+        .with_min_len(4096)
         .map(|&j| {
             let (x, r) = (pos[j as usize], radius[j as usize]);
             [x.x, x.y, x.z, r]
