@@ -156,9 +156,9 @@ pub struct FinishOut {
 }
 
 /// Splits `s` into consecutive chunks of the given sizes, as they are taken. No vector: the two
-/// passes split fourteen arrays every step, and a vector of chunks for each (grown by pushes)
+/// passes split fifteen arrays every step, and a vector of chunks for each (grown by pushes)
 /// cost about 3 us of the step's serial work on one thread (of some 410 us at 10^4 particles).
-pub(crate) fn split_chunks<'a, T>(mut s: &'a mut [T], sizes: impl Iterator<Item = usize>) -> impl Iterator<Item = &'a mut [T]> {
+pub(crate) fn split_chunks<T>(mut s: &mut [T], sizes: impl Iterator<Item = usize>) -> impl Iterator<Item = &mut [T]> {
     sizes.map(move |len| {
         let (a, b) = std::mem::take(&mut s).split_at_mut(len);
         s = b;
@@ -927,7 +927,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
         let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
         let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes.clone())
-            .into_iter()
             .zip(split_chunks(&mut self.pair_out, entry_sizes.clone()))
             .zip(split_chunks(&mut self.touch, entry_sizes))
             .zip(split_chunks(&mut sums.0[..n], sizes()))
@@ -986,7 +985,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let (out, touch) = (&self.pair_out, &self.touch);
         let have_ref = st.x_ref.len() == n;
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
-            .into_iter()
             .zip(split_chunks(st.vel, sizes()))
             .zip(split_chunks(st.omega, sizes()))
             .zip(split_chunks(st.force, sizes()))
