@@ -155,9 +155,8 @@ pub struct FinishOut {
     pub max_disp2: f64,
 }
 
-/// Splits `s` into consecutive chunks of the given sizes, as they are taken. No vector: the two
-/// passes split fifteen arrays every step, and a vector of chunks for each (grown by pushes)
-/// cost about 3 us of the step's serial work on one thread (of some 410 us at 10^4 particles).
+/// Splits `s` into consecutive chunks of the given sizes, as they are taken (the two passes split
+/// fifteen arrays every step: a vector of chunks for each cost some 3 us of a 410 us step).
 pub(crate) fn split_chunks<T>(mut s: &mut [T], sizes: impl Iterator<Item = usize>) -> impl Iterator<Item = &mut [T]> {
     sizes.map(move |len| {
         let (a, b) = std::mem::take(&mut s).split_at_mut(len);
@@ -976,12 +975,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         // (from the first-level cache, and no pass of their own)
         let write_reach = self.batched() && c.reach_next;
         let sizes = || (0..n).step_by(FINISH_TASK).map(move |c0| (c0 + FINISH_TASK).min(n) - c0);
-        let reach_parts: Vec<&mut [Reach]> = if write_reach {
+        // without them, each task's part of the records is empty
+        if write_reach {
             self.reach.resize(n, Reach::default());
-            split_chunks(&mut self.reach, sizes()).collect()
-        } else {
-            sizes().map(|_| &mut [][..]).collect()
-        };
+        }
+        let reach_parts = split_chunks(&mut self.reach, sizes().map(|len| if write_reach { len } else { 0 }));
         let (out, touch) = (&self.pair_out, &self.touch);
         let have_ref = st.x_ref.len() == n;
         let tasks: Vec<_> = split_chunks(st.pos, sizes())
