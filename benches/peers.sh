@@ -7,11 +7,16 @@
 # Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
 #          benches/peers.sh rounds [K]             (default K = 3)
+#          benches/peers.sh memory
 # `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
 # thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios (the
 # whole run's, and segments A/B/C's), the whole run's medians, and the ratio of each code's
 # quickest run: on a shared machine whose speed drifts from minute to minute, the runs of one
 # round are minutes apart, not the tens of minutes of `all`.
+# `memory` runs the whole scene under GNU time with LAMMPS (one rank and two, their peak resident
+# sets summed over the ranks) and the engine (one thread and two), at N = 10^4 and at N = 40 (the
+# same lattice, 4 x 5 x 2), and prints each peak and the bytes per particle between the two sizes
+# (what a particle adds, without the libraries and buffers every run holds).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 peers="$root/../shared/peers"
@@ -79,6 +84,35 @@ if [ "$what" = rounds ]; then
     # each code's quickest run of the sitting, the least disturbed by the machine's other tenants
     awk -v t="threads=$t" -v n="$t" '$3 == t { split($4, d, "="); split($5, l, "="); k++; if (k == 1 || d[2] < dm) dm = d[2]; if (k == 1 || l[2] < lm) lm = l[2] }
       END { printf "QUICKEST dem/LAMMPS-20220106 threads=ranks=%d: %.3f (dem %s, LAMMPS %s us per particle-step, quickest of %d rounds each)\n", n, dm / lm, dm, lm, k }' "$work/rounds.txt"
+  done
+  exit 0
+fi
+if [ "$what" = memory ]; then
+  rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
+  mkdir -p "$work/peers/out"
+  # peak resident set in kB of one run: argument code (lammps|dem), ranks or threads, nx ny nz
+  peak() {
+    local code="$1" t="$2" nx="$3" ny="$4" nz="$5" tag="$3x$4x$5"
+    if [ "$code" = lammps ]; then
+      local pre="" lx ly
+      [ "$t" -gt 1 ] && pre="mpirun --allow-run-as-root --bind-to core -np $t"
+      lx=$(python -c "print(f'{$nx * 1.2e-3:.6e}')") ly=$(python -c "print(f'{$ny * 1.2e-3:.6e}')")
+      (cd "$work/peers" && { [ -f "out/settle_$tag.data" ] || python gen_settle.py "$nx" "$ny" "$nz" "out/settle_$tag.data" > /dev/null; } &&
+        OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 $pre /usr/bin/time -f "PEAK_KB %M" lmp -in in.settle.lmp \
+          -var data "out/settle_$tag.data" -var lx "$lx" -var ly "$ly" -var s1 20000 -var s2 10000 -var s3 30000 \
+          -log "out/memory_$tag.log" 2>&1 | awk '$1 == "PEAK_KB" { s += $2; k++ } END { if (k) print s }')
+    else
+      [ -f "$work/settle-$tag.toml" ] || python "$peers/gen_settle_toml.py" "$nx" "$ny" "$nz" "$work/settle-$tag.toml"
+      /usr/bin/time -f "PEAK_KB %M" "$root/target/release/dem-cli" run "$work/settle-$tag.toml" --out "$work/memory" --threads "$t" --quiet 2>&1 >/dev/null |
+        awk '$1 == "PEAK_KB" { print $2 }'
+    fi
+  }
+  for code in lammps dem; do
+    for t in 1 2; do
+      small=$(peak "$code" "$t" 4 5 2) large=$(peak "$code" "$t" 40 25 10)
+      [ -n "$small" ] && [ -n "$large" ] || { echo "error: no peak resident set for $code on $t; is GNU time (/usr/bin/time) installed?" >&2; exit 1; }
+      echo "$code $t $small $large" | awk '{ printf "MEMORY code=%s threads=ranks=%d peak_N40=%.1fMB peak_N10000=%.1fMB per_particle=%.0fB\n", $1, $2, $3 / 1024, $4 / 1024, ($4 - $3) * 1024 / (10000 - 40) }'
+    done
   done
   exit 0
 fi

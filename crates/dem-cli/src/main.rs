@@ -250,7 +250,7 @@ fn preflight(dir: &Path, scene: &Scene) -> Result<(), String> {
 
 fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFlags) -> ExitCode {
     let (quiet, timing) = (flags.quiet, flags.timing);
-    let scene = match Scene::load(path, set) {
+    let mut scene = match Scene::load(path, set) {
         Ok(s) => s,
         Err(e) => {
             err_raw!("{e}");
@@ -266,6 +266,9 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
     let h5 = dir.join(format!("{stem}.h5"));
     let ckpt = dir.join(format!("{stem}.ckpt"));
     let mut sim = Simulation::new(&scene);
+    // the simulation has its own copy of the particles: the scene's would stay to the run's end
+    // (at N = 10^4 a quarter of a kilobyte a particle, with the room its vectors grew into)
+    scene.particles = Default::default();
     let mut fresh = true;
     let mut writer = if flags.resume {
         let bytes = match std::fs::read(&ckpt) {

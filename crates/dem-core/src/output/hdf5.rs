@@ -64,13 +64,24 @@ fn vstr(s: &str) -> VarLenUnicode {
     VarLenUnicode::from_str(s).unwrap_or_else(|_| VarLenUnicode::from_str("").expect("empty string"))
 }
 
+/// The file's access options: a chunk cache of 64 kB per dataset (the library's default is 1 MB).
+/// The time series' chunks (256 numbers) stay cached between the frames that append to them;
+/// a frame's chunk of positions, velocities or spins (24 bytes a particle) is written whole,
+/// once, and above 2,730 particles no longer fits, so it goes straight to the file instead of
+/// staying in memory to the run's end (at N = 10^4, 0.15 kB a particle).
+fn options() -> hdf5::FileBuilder {
+    let mut b = hdf5::File::with_options();
+    b.with_fapl(|p| p.chunk_cache(521, 64 * 1024, 0.75));
+    b
+}
+
 impl H5mdWriter {
     /// Creates the file (replacing an old one) and writes the fixed data.
     /// `scene_file` names the scene the text came from (meshes are found relative to it when the
     /// file is rendered later).
     pub fn create(path: &Path, sim: &Simulation, scene_text: &str, scene_file: &str) -> Result<Self, OutputError> {
         let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
-        let file = hdf5::File::create(path).map_err(err)?;
+        let file = options().create(path).map_err(err)?;
         let n = sim.particles.len();
         let h5md = file.create_group("h5md").map_err(err)?;
         h5md.new_attr_builder().with_data(&[1i32, 1]).create("version").map_err(err)?;
@@ -226,7 +237,7 @@ impl H5mdWriter {
     /// the next frame is appended after the last one kept.
     pub fn open_append(path: &Path, sim: &Simulation, upto: u64) -> Result<Self, OutputError> {
         let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
-        let file = hdf5::File::open_rw(path).map_err(err)?;
+        let file = options().open_rw(path).map_err(err)?;
         let all = file.group("particles/all").map_err(err)?;
         let series = |g: &hdf5::Group| -> Result<Series, OutputError> {
             Ok(Series { step: g.dataset("step").map_err(err)?, time: g.dataset("time").map_err(err)?, value: g.dataset("value").map_err(err)? })

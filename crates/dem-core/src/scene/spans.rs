@@ -1,11 +1,15 @@
 //! Where each key of a scene file is: dotted key paths (`material[0].restitution`) to byte ranges.
 
+use std::cell::OnceCell;
 use std::ops::Range;
 use toml_edit::{ImDocument, Item, Table, Value};
 
 /// Byte ranges of the keys and values of one parsed file.
 pub struct Spans<'a> {
-    doc: Option<ImDocument<&'a str>>,
+    text: &'a str,
+    /// The text parsed again with its spans, at the first error: a valid file never needs it,
+    /// and it takes about 18 bytes per byte of text (10 MB for a file listing 10^4 particles).
+    doc: OnceCell<Option<ImDocument<&'a str>>>,
 }
 
 enum Node<'a> {
@@ -17,12 +21,12 @@ enum Node<'a> {
 impl<'a> Spans<'a> {
     /// Indexes `text` (an unparsable text gives no spans).
     pub fn new(text: &'a str) -> Self {
-        Spans { doc: ImDocument::parse(text).ok() }
+        Spans { text, doc: OnceCell::new() }
     }
 
     /// Byte range of the value at `path` (or of its key when `key` is true).
     pub fn find(&self, path: &str, key: bool) -> Option<Range<usize>> {
-        let doc = self.doc.as_ref()?;
+        let doc = self.doc.get_or_init(|| ImDocument::parse(self.text).ok()).as_ref()?;
         let mut node = Node::Table(doc.as_table());
         let mut key_span = None;
         for seg in segments(path) {
