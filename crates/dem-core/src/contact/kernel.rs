@@ -288,6 +288,8 @@ struct Kernel<N: Normal, T: Tangential, R: Rolling, W: Twisting> {
     /// Use the batched pair pass where it covers the laws.
     batch: bool,
     pair_hist: Vec<Hist<T, R, W>>,
+    /// The cross entries' forces and whether each pair touches, by slot
+    /// ([`NeighborList::out_shift`]): the pair pass writes them, the particle pass adds them.
     pair_out: Vec<PairOut>,
     touch: Vec<bool>,
     wall_hist: Vec<Hist<T, R, W>>,
@@ -413,6 +415,9 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let c0 = c * CHUNK;
         let c1 = (c0 + CHUNK).min(n);
         let base = nl.start[c0] as usize;
+        // the block's slots: a cross entry's flag is set where the pair touches
+        let slot0 = nl.block_slot[c] as usize;
+        t.fill(false);
         af.fill(V3::zeros());
         at.fill(V3::zeros());
         let mut deep: Option<(u32, u32)> = None;
@@ -422,10 +427,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 let kk = e - base;
                 let geom = Self::pair_geom::<INERT>(ctx, i, j);
                 match geom.and_then(|g| self.pair(ctx, i, j, g, &mut h[kk], false).map(|o| (o, g.1))) {
-                    None => {
-                        h[kk] = Default::default();
-                        t[kk] = false;
-                    }
+                    None => h[kk] = Default::default(),
                     Some((out, x)) => {
                         if x > crate::OVERLAP_LIMIT * ctx.radius[i].min(ctx.radius[j]) && deep.is_none() {
                             deep = Some((i as u32, j as u32));
@@ -435,12 +437,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                             at[i - c0] += out.tp;
                             af[j - c0] -= out.f;
                             at[j - c0] += out.tn;
-                            t[kk] = false;
                         } else {
                             af[i - c0] += out.f;
                             at[i - c0] += out.tp;
-                            o[kk] = PairOut { f: out.f, tj: out.tn };
-                            t[kk] = true;
+                            let slot = e - nl.out_shift[i] as usize - slot0;
+                            o[slot] = PairOut { f: out.f, tj: out.tn };
+                            t[slot] = true;
                         }
                     }
                 }
@@ -610,10 +612,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         // a history that is the tangential spring alone (three numbers at its start) is read and
         // cleared by the gather in vectors
         let spring_alone = FRICTION && !R::SPRING && size_of::<Hist<T, R, W>>() == 24 && std::mem::offset_of!(Hist<T, R, W>, 0) == 0;
-        // the entries gathered here lie within the list's arrays and the block's histories and
-        // touch flags, so that the loop indexes them unchecked (the entry-by-entry gather takes
-        // any others, and reports one out of range)
-        let e1 = e1.min(nl.nbr.len()).min(nl.owner.len()).min(base + sink.h.len().min(sink.t.len()));
+        // the entries gathered here lie within the list's arrays and the block's histories, so
+        // that the loop indexes them unchecked (the entry-by-entry gather takes any others, and
+        // reports one out of range)
+        let e1 = e1.min(nl.nbr.len()).min(nl.owner.len()).min(base + sink.h.len());
         if *e < base {
             return;
         }
@@ -623,13 +625,12 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             }
             let (l0, k0) = (b.len, *e - base);
             // SAFETY: base <= *e and *e + WIDTH <= e1, within the four arrays (above)
-            let (nbr, owner, springs, touch) = unsafe {
+            let (nbr, owner, springs) = unsafe {
                 (
                     nl.nbr.get_unchecked(*e..*e + WIDTH),
                     nl.owner.get_unchecked(*e..*e + WIDTH),
                     // with `spring_alone` the histories are three numbers each, the spring
                     spring_alone.then(|| sink.h.as_mut_ptr().add(k0) as *mut f64),
-                    sink.t.as_mut_ptr().add(k0),
                 )
             };
             // SAFETY: the machine has the width's features (the caller's promise); `springs`
@@ -657,8 +658,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                 }
                 sink.h[k0..k0 + WIDTH].fill(Default::default());
             }
-            // SAFETY: WIDTH flags from k0 (as above); no reference into them is live
-            unsafe { std::ptr::write_bytes(touch, 0, WIDTH) };
             *e += WIDTH;
         }
         if b.len == LANES {
@@ -686,6 +685,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         let c0 = c * CHUNK;
         let c1 = (c0 + CHUNK).min(n);
         let base = nl.start[c0] as usize;
+        t.fill(false);
         af.fill(V3::zeros());
         at.fill(V3::zeros());
         let mut deep: Option<(u32, u32)> = None;
@@ -693,7 +693,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         // finite values, which the arithmetic (in eights) may compute but nothing reads
         let mut b = BATCH.take().unwrap_or_else(Batch::new);
         b.len = 0;
-        let mut sink: Sink<T, R, W> = Sink { c0, c1, h, o, t, af, at, deep: &mut deep };
+        let slot0 = base - nl.block_slot[c] as usize;
+        let mut sink: Sink<T, R, W> = Sink { c0, c1, slot0, h, o, t, af, at, deep: &mut deep };
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let (mut e, e1) = (base, nl.start[c1] as usize);
         // eight (AVX-512) or four (AVX2) entries at a time where the machine gathers in vectors
@@ -724,7 +725,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
             let l = b.len;
             let (s, th) = (T::spring(&sink.h[kk].0), R::spring(&sink.h[kk].1));
             sink.h[kk] = Default::default();
-            sink.t[kk] = false;
             (b.kk[l], b.i[l], b.j[l]) = (kk as u32, i as u32, j as u32);
             for a in 0..3 {
                 b.d[a][l] = d[a];
@@ -822,6 +822,9 @@ fn wall_point<'t>(
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
     c1: usize,
+    /// The block's first entry less its first slot: a cross entry kk (within the block) of
+    /// particle i has slot `kk + slot0 - out_shift[i]` within `o` and `t`.
+    slot0: usize,
     h: &'a mut [Hist<T, R, W>],
     o: &'a mut [PairOut],
     t: &'a mut [bool],
@@ -885,8 +888,9 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
                 self.af[j - c0] -= f;
                 self.at[j - c0] += tn;
             } else {
-                self.o[kk] = PairOut { f, tj: tn };
-                self.t[kk] = true;
+                let slot = kk + self.slot0 - ctx.nl.out_shift[i] as usize;
+                self.o[slot] = PairOut { f, tj: tn };
+                self.t[slot] = true;
             }
             T::set_spring(&mut self.h[kk].0, [b.s[0][k], b.s[1][k], b.s[2][k]]);
             R::set_spring(&mut self.h[kk].1, [b.th[0][k], b.th[1][k], b.th[2][k]]);
@@ -901,6 +905,14 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Kernel<N, T, R, W> {
     fn batched(&self) -> bool {
         (N::HOOKE || N::HERTZ) && W::OFF && self.laws.hybrid.is_none() && self.batch
     }
+
+    /// Frees the pair records and touch flags, which index the entries of a list no longer
+    /// current (the next pair pass makes them anew): before a new history is made from the old,
+    /// so that the two histories and the records are never held at once.
+    fn drop_records(&mut self) {
+        self.pair_out = Vec::new();
+        self.touch = Vec::new();
+    }
 }
 
 impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N, T, R, W> {
@@ -909,9 +921,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let n = ctx.pos.len();
         let nl = ctx.nl;
         let m = nl.nbr.len();
+        let slots = nl.block_slot.last().map_or(0, |&s| s as usize);
         self.pair_hist.resize(m, Default::default());
-        self.pair_out.resize(m, PairOut::default());
-        self.touch.resize(m, false);
+        self.pair_out.resize(slots, PairOut::default());
+        self.touch.resize(slots, false);
         self.wall_hist.resize(nl.wall_ids.len(), Default::default());
         self.wall_touch.resize(nl.wall_ids.len(), false);
         let placed: Vec<Placed> = ctx.walls.iter().map(|w| w.at(ctx.t)).collect();
@@ -925,9 +938,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         let entry_sizes = (0..n).step_by(CHUNK).map(|c0| (nl.start[(c0 + CHUNK).min(n)] - nl.start[c0]) as usize);
         let sizes = || (0..n).step_by(CHUNK).map(move |c0| (c0 + CHUNK).min(n) - c0);
         let wall_sizes = || (0..n).step_by(CHUNK).map(move |c0| (nl.wall_start[(c0 + CHUNK).min(n)] - nl.wall_start[c0]) as usize);
-        let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes.clone())
-            .zip(split_chunks(&mut self.pair_out, entry_sizes.clone()))
-            .zip(split_chunks(&mut self.touch, entry_sizes))
+        let slot_sizes = || nl.block_slot.windows(2).map(|w| (w[1] - w[0]) as usize);
+        let tasks: Vec<_> = split_chunks(&mut self.pair_hist, entry_sizes)
+            .zip(split_chunks(&mut self.pair_out, slot_sizes()))
+            .zip(split_chunks(&mut self.touch, slot_sizes()))
             .zip(split_chunks(&mut sums.0[..n], sizes()))
             .zip(split_chunks(&mut sums.1[..n], sizes()))
             .zip(split_chunks(&mut self.wall_hist, wall_sizes()))
@@ -1037,11 +1051,11 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                         let mut fi = c.gravity * c.mass[i];
                         let mut ti = V3::zeros();
                         // pairs with partners in earlier blocks, in entry order
-                        for &e in &nl.cross_entry[cross] {
-                            let e = e as usize;
-                            if touch[e] {
-                                fi -= out[e].f;
-                                ti += out[e].tj;
+                        for &s in &nl.cross_slot[cross] {
+                            let s = s as usize;
+                            if touch[s] {
+                                fi -= out[s].f;
+                                ti += out[s].tj;
                             }
                         }
                         // pairs within the block, this particle's own pairs and its wall contacts
@@ -1169,6 +1183,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
     }
 
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList) {
+        self.drop_records();
         let wall_map = nl.wall_carry_map(old);
         let prev_touch = std::mem::take(&mut self.wall_touch);
         self.wall_touch = wall_map.iter().map(|&a| a != u32::MAX && prev_touch[a as usize]).collect();
@@ -1181,11 +1196,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         };
         self.pair_hist = carry(&nl.carry_map(old), &self.pair_hist);
         self.wall_hist = carry(&wall_map, &self.wall_hist);
-        self.pair_out.clear();
-        self.touch.clear();
     }
 
     fn renumber_history(&mut self, r: &Renumbering) {
+        self.drop_records();
         if self.pair_hist.len() == r.src.len() {
             let h = &self.pair_hist;
             let swap = |x: Hist<T, R, W>| (x.0.swapped(), x.1.swapped(), x.2.swapped());
@@ -1195,8 +1209,6 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
             self.wall_hist = r.wall_src.iter().map(|&g| self.wall_hist[g as usize]).collect();
             self.wall_touch = r.wall_src.iter().map(|&g| self.wall_touch[g as usize]).collect();
         }
-        self.pair_out.clear();
-        self.touch.clear();
     }
 
     fn sub_forces(
@@ -1336,8 +1348,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         self.pair_hist = vec![Default::default(); nl.nbr.len()];
         self.wall_hist = vec![Default::default(); nl.wall_ids.len()];
         self.wall_touch = vec![false; nl.wall_ids.len()];
-        self.pair_out.clear();
-        self.touch.clear();
+        self.drop_records();
         let width = <T::History as Flat>::LEN + <R::History as Flat>::LEN + <W::History as Flat>::LEN;
         for r in records.iter().filter(|r| (r.i as usize) < n && r.values.len() == width) {
             let i = r.i as usize;

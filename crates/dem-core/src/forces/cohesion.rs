@@ -83,25 +83,26 @@ impl Cohesion {
     ///
     /// As the contact pass: each task owns a block of [`PAIR_BLOCK`] particles and its entries; a
     /// pair inside the block adds its force to both particles at once, a pair reaching past the
-    /// block leaves a record that a second pass adds to its partner (`NeighborList::cross_entry`,
-    /// in entry order). The blocks do not depend on the thread count, so neither does any sum.
+    /// block leaves a record, in its slot, that a second pass adds to its partner
+    /// (`NeighborList::cross_slot`, in entry order). The blocks do not depend on the thread count, so neither does any sum.
     pub fn add_forces(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, nl: &NeighborList, force: &mut [V3]) {
         let n = pos.len();
         if nl.start.len() != n + 1 {
             return;
         }
-        self.out.resize(nl.nbr.len(), V3::zeros());
+        self.out.resize(nl.block_slot.last().map_or(0, |&s| s as usize), V3::zeros());
         let cfg = self.cfg;
         let range = cfg.range();
         let blocks = (0..n).step_by(PAIR_BLOCK).map(|c0| (c0, (c0 + PAIR_BLOCK).min(n)));
         let tasks: Vec<_> = blocks
             .clone()
-            .zip(split_chunks(&mut self.out, blocks.clone().map(|(c0, c1)| (nl.start[c1] - nl.start[c0]) as usize)))
+            .zip(split_chunks(&mut self.out, nl.block_slot.windows(2).map(|w| (w[1] - w[0]) as usize)))
             .zip(split_chunks(&mut force[..n], blocks.map(|(c0, c1)| c1 - c0)))
             .map(|(((c0, c1), o), f)| (c0, c1, o, f))
             .collect();
         tasks.into_par_iter().for_each(|(c0, c1, o, f)| {
-            let base = nl.start[c0] as usize;
+            // the block's first slot
+            let slot0 = nl.block_slot[c0 / PAIR_BLOCK] as usize;
             for i in c0..c1 {
                 for e in nl.start[i] as usize..nl.start[i + 1] as usize {
                     let j = nl.nbr[e] as usize;
@@ -122,15 +123,15 @@ impl Cohesion {
                     if j < c1 {
                         f[j - c0] -= fe;
                     } else {
-                        o[e - base] = fe;
+                        o[e - nl.out_shift[i] as usize - slot0] = fe;
                     }
                 }
             }
         });
         let out = &self.out;
         force[..n].par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, f)| {
-            for &e in &nl.cross_entry[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
-                *f -= out[e as usize];
+            for &s in &nl.cross_slot[nl.cross_start[i] as usize..nl.cross_start[i + 1] as usize] {
+                *f -= out[s as usize];
             }
         });
     }

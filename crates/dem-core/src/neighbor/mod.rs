@@ -33,11 +33,19 @@ pub struct NeighborList {
     /// Entry indices, grouped by partner, in increasing order.
     pub rev_entry: Vec<u32>,
     /// The entries whose partner j lies in a later pair block ([`PAIR_BLOCK`]) than their
-    /// particle i: `cross_entry[cross_start[j]..cross_start[j + 1]]`, in increasing order (the
-    /// pair pass sums the others within their block; the particle pass adds these).
+    /// particle i, the cross entries: their slots ([`Self::out_shift`]) are
+    /// `cross_slot[cross_start[j]..cross_start[j + 1]]`, in increasing order (the pair pass sums
+    /// the others within their block; the particle pass adds these).
     pub cross_start: Vec<u32>,
-    /// Entry indices, grouped by partner, in increasing order.
-    pub cross_entry: Vec<u32>,
+    /// Slots of the cross entries, grouped by partner, in increasing order.
+    pub cross_slot: Vec<u32>,
+    /// Where the pair pass leaves a cross entry's force for the particle pass: the cross entries
+    /// numbered in entry order, so that a block's are a contiguous range of slots, and entry e of
+    /// particle i (a cross entry) has slot `e - out_shift[i]` (a row sorted by partner ends with
+    /// its cross entries).
+    pub out_shift: Vec<u32>,
+    /// The slots of pair block b: `block_slot[b]..block_slot[b + 1]`.
+    pub block_slot: Vec<u32>,
     /// Wall candidates of particle i: `wall_ids[wall_start[i]..wall_start[i + 1]]`, the walls
     /// whose surface was within s_i + skin at the last build (increasing wall index).
     pub wall_start: Vec<u32>,
@@ -155,7 +163,8 @@ impl NeighborList {
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
         self.owner = owner_index(&start);
-        (self.cross_start, self.cross_entry) = cross_index(&start, &self.rev_start, &self.rev_entry);
+        (self.out_shift, self.block_slot) = slot_index(&start, &nbr);
+        (self.cross_start, self.cross_slot) = cross_index(&start, &self.rev_start, &self.rev_entry, &self.owner, &self.out_shift);
         self.special = special_index(&self.cross_start);
         self.wall_owner = owner_index(&wall_start);
         self.x_ref.clear();
@@ -210,7 +219,8 @@ impl NeighborList {
         self.nbr = pairs.iter().map(|p| p.1).collect();
         (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
         self.owner = owner_index(&self.start);
-        (self.cross_start, self.cross_entry) = cross_index(&self.start, &self.rev_start, &self.rev_entry);
+        (self.out_shift, self.block_slot) = slot_index(&self.start, &self.nbr);
+        (self.cross_start, self.cross_slot) = cross_index(&self.start, &self.rev_start, &self.rev_entry, &self.owner, &self.out_shift);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
         self.wall_owner = owner_index(&self.wall_start);
@@ -266,21 +276,42 @@ pub struct Renumbering {
 /// the thread count).
 pub const PAIR_BLOCK: usize = 1024;
 
-/// The entries whose partner j lies in a later [`PAIR_BLOCK`] than their particle, grouped by j
-/// in increasing order: the leading part of j's reverse entries, those before the first entry
-/// of j's own block.
-fn cross_index(start: &[u32], rev_start: &[u32], rev_entry: &[u32]) -> (Vec<u32>, Vec<u32>) {
+/// The slots of the entries whose partner j lies in a later [`PAIR_BLOCK`] than their particle
+/// i, grouped by j in increasing order: the leading part of j's reverse entries, those before
+/// the first entry of j's own block (`out_shift`: [`NeighborList::out_shift`]).
+fn cross_index(start: &[u32], rev_start: &[u32], rev_entry: &[u32], owner: &[u32], out_shift: &[u32]) -> (Vec<u32>, Vec<u32>) {
     let n = start.len().saturating_sub(1);
     let mut cross_start = Vec::with_capacity(n + 1);
-    let mut cross_entry = Vec::new();
+    let mut cross_slot = Vec::new();
     cross_start.push(0u32);
     for j in 0..n {
         let block = start[j - j % PAIR_BLOCK];
         let rev = &rev_entry[rev_start[j] as usize..rev_start[j + 1] as usize];
-        cross_entry.extend(rev.iter().take_while(|&&e| e < block));
-        cross_start.push(cross_entry.len() as u32);
+        cross_slot.extend(rev.iter().take_while(|&&e| e < block).map(|&e| e - out_shift[owner[e as usize] as usize]));
+        cross_start.push(cross_slot.len() as u32);
     }
-    (cross_start, cross_entry)
+    (cross_start, cross_slot)
+}
+
+/// The cross entries' slots ([`NeighborList::out_shift`], [`NeighborList::block_slot`]) of a
+/// list with rows `start` (each sorted by partner) and partners `nbr`.
+fn slot_index(start: &[u32], nbr: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let n = start.len().saturating_sub(1);
+    let mut out_shift = Vec::with_capacity(n);
+    let mut block_slot = Vec::with_capacity(n.div_ceil(PAIR_BLOCK) + 1);
+    let mut slots = 0u32;
+    for i in 0..n {
+        if i % PAIR_BLOCK == 0 {
+            block_slot.push(slots);
+        }
+        let end = ((i / PAIR_BLOCK + 1) * PAIR_BLOCK).min(n) as u32;
+        let row = &nbr[start[i] as usize..start[i + 1] as usize];
+        let first = start[i] + row.partition_point(|&j| j < end) as u32;
+        out_shift.push(first - slots);
+        slots += start[i + 1] - first;
+    }
+    block_slot.push(slots);
+    (out_shift, block_slot)
 }
 
 /// The particle i of each entry of a list with rows `start`.
@@ -359,8 +390,42 @@ mod tests {
         (0..n).filter(|&i| crossing[i]).map(|i| i as u32).collect()
     }
 
+    /// The cross entries' slots by definition: numbered in entry order; each block's slot range;
+    /// each partner's slots in increasing order.
+    #[allow(clippy::needless_range_loop)] // `e` indexes the list too
+    fn slots_by_definition(nl: &NeighborList) -> (Vec<u32>, Vec<u32>, Vec<u32>) {
+        let n = nl.start.len() - 1;
+        let (mut slot_of, mut block_slot, mut by_partner) = (vec![u32::MAX; nl.nbr.len()], vec![], vec![vec![]; n]);
+        let mut next = 0;
+        for i in 0..n {
+            if i % PAIR_BLOCK == 0 {
+                block_slot.push(next);
+            }
+            for e in nl.start[i] as usize..nl.start[i + 1] as usize {
+                let j = nl.nbr[e] as usize;
+                if j / PAIR_BLOCK != i / PAIR_BLOCK {
+                    slot_of[e] = next;
+                    by_partner[j].push(next);
+                    next += 1;
+                }
+            }
+        }
+        block_slot.push(next);
+        (slot_of, block_slot, by_partner.concat())
+    }
+
+    /// `out_shift`, `block_slot` and `cross_slot` against [`slots_by_definition`].
+    fn check_slots(nl: &NeighborList) {
+        let (slot_of, block_slot, cross_slot) = slots_by_definition(nl);
+        assert_eq!(nl.block_slot, block_slot);
+        assert_eq!(nl.cross_slot, cross_slot);
+        for (e, &s) in slot_of.iter().enumerate().filter(|(_, s)| **s != u32::MAX) {
+            assert_eq!(e as u32 - nl.out_shift[nl.owner[e] as usize], s, "entry {e}");
+        }
+    }
+
     #[test]
-    fn special_lists_the_particles_with_cross_block_pairs_after_builds_and_renumbering() {
+    fn special_particles_and_cross_slots_after_builds_and_renumbering() {
         // 3000 particles in a box over a floor: three pair blocks, some particles near the floor
         let mut rng = Rng::new(3);
         let n = 3000;
@@ -373,11 +438,13 @@ mod tests {
         assert!(expected.len() > 100 && expected.len() < n - 100, "a test with both kinds: {} special", expected.len());
         // some particles with a candidate wall but no cross-block pair, which are not special
         let walls_only = (0..n).filter(|&i| nl.wall_start[i] < nl.wall_start[i + 1] && expected.binary_search(&(i as u32)).is_err()).count();
-        assert!(walls_only > 10 && !nl.cross_entry.is_empty(), "{walls_only} particles with walls alone");
+        assert!(walls_only > 10 && !nl.cross_slot.is_empty(), "{walls_only} particles with walls alone");
         assert_eq!(nl.special, expected);
+        check_slots(&nl);
         // a renumbering (reversed order) moves them with their particles
         let inv: Vec<u32> = (0..n as u32).rev().collect();
         nl.renumber(&inv);
         assert_eq!(nl.special, special_by_definition(&nl));
+        check_slots(&nl);
     }
 }
