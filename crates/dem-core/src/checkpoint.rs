@@ -106,7 +106,7 @@ impl Simulation {
             }
             e.flag(p.removed[i]);
             e.flag(self.frozen[i]);
-            match self.stuck[i] {
+            match Stuck::of(&self.stuck, i) {
                 Some(s) => {
                     e.flag(true);
                     e.u64(s.wall as u64);
@@ -182,6 +182,7 @@ impl Simulation {
             return Err(format!("the checkpoint holds {n} particles, the scene {}", self.particles.len()));
         }
         let nw = self.walls.len();
+        self.stuck.clear();
         for i in 0..n {
             let p = &mut self.particles;
             p.pos[i] = d.v3()?;
@@ -191,15 +192,13 @@ impl Simulation {
             p.torque[i] = d.v3()?;
             p.removed[i] = d.flag()?;
             self.frozen[i] = d.flag()?;
-            self.stuck[i] = if d.flag()? {
+            if d.flag()? {
                 let wall = d.u64()? as usize;
                 if wall >= nw {
                     return Err(format!("particle {i} is stuck to wall {wall}, but the scene has {nw} walls"));
                 }
-                Some(Stuck { wall, local: d.v3()? })
-            } else {
-                None
-            };
+                Stuck::put(&mut self.stuck, n, i, Stuck { wall, local: d.v3()? });
+            }
         }
         let ns = d.count(8)?;
         self.stuck_list = (0..ns).map(|_| d.u64().map(|i| i as usize)).collect::<Result<_, _>>()?;

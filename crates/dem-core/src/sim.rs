@@ -117,6 +117,20 @@ impl Stuck {
     pub(crate) fn at(w: usize, wall: &Wall, origin: V3, t: f64, x: V3) -> Self {
         Stuck { wall: w, local: rotate(&(x - origin), &wall.orient, -wall.angle_at(t)) }
     }
+
+    /// Particle i of `n` stuck as `s` in `stuck`, which holds no record (is empty) until the first
+    /// particle sticks: most scenes have no sticky wall, and a record is 40 bytes a particle.
+    pub(crate) fn put(stuck: &mut Vec<Option<Stuck>>, n: usize, i: usize, s: Stuck) {
+        if stuck.len() != n {
+            stuck.resize(n, None);
+        }
+        stuck[i] = Some(s);
+    }
+
+    /// Particle i's record in `stuck` ([`Stuck::put`]), if it is stuck.
+    pub(crate) fn of(stuck: &[Option<Stuck>], i: usize) -> Option<Stuck> {
+        stuck.get(i).copied().flatten()
+    }
 }
 
 /// A running simulation (soft-sphere, or hard-sphere when the scene says `integrator = "hard"`).
@@ -269,7 +283,7 @@ impl Simulation {
             special_walls: scene.walls.iter().any(|w| w.mode() != WallMode::Contact) || !scene.glued.is_empty(),
             removed_at_build: usize::MAX,
             frozen: scene.particles.removed.clone(),
-            stuck: vec![None; n],
+            stuck: vec![],
             stuck_list: vec![],
             pool: None,
             team: crate::team::Team::new(1),
@@ -1223,7 +1237,7 @@ impl Simulation {
         let wall = &self.walls[w];
         let at = wall.at(self.time);
         self.frozen[i] = true;
-        self.stuck[i] = Some(Stuck::at(w, wall, at.origin, self.time, self.particles.pos[i]));
+        Stuck::put(&mut self.stuck, self.particles.len(), i, Stuck::at(w, wall, at.origin, self.time, self.particles.pos[i]));
         self.stuck_list.push(i);
         self.particles.vel[i] = at.velocity_at(&self.particles.pos[i]);
         self.particles.omega[i] = at.spin;
@@ -1259,7 +1273,7 @@ impl Simulation {
                         p.vel[i] = V3::zeros();
                         p.omega[i] = V3::zeros();
                     } else {
-                        self.stuck[i] = Some(Stuck::at(w, wall, placed[w].origin, t, p.pos[i]));
+                        Stuck::put(&mut self.stuck, p.len(), i, Stuck::at(w, wall, placed[w].origin, t, p.pos[i]));
                         self.stuck_list.push(i);
                     }
                     break;
@@ -1268,7 +1282,7 @@ impl Simulation {
         }
         let x_ref = nl.reference();
         for &i in &self.stuck_list {
-            let Some(st) = self.stuck[i] else { continue };
+            let Some(st) = Stuck::of(&self.stuck, i) else { continue };
             let (wall, at) = (&self.walls[st.wall], &placed[st.wall]);
             let x = at.origin + rotate(&st.local, &wall.orient, wall.angle_at(t));
             if x_ref.len() == p.len() {

@@ -561,7 +561,7 @@ impl HardState {
         let mut disp2 = disp2;
         // stuck particles sit exactly where their walls have carried them
         for &i in w.stuck_list.iter() {
-            let Some(st) = w.stuck[i] else { continue };
+            let Some(st) = Stuck::of(w.stuck, i) else { continue };
             let wall = &w.walls[st.wall];
             let at = wall.at(t1);
             let x = at.origin + rotate(&st.local, &wall.orient, wall.angle_at(t1));
@@ -679,7 +679,7 @@ impl HardState {
             }
             WallMode::Stick => {
                 w.frozen[i] = true;
-                w.stuck[i] = Some(Stuck::at(k, wall, at.origin, t, p.pos[i]));
+                Stuck::put(w.stuck, p.len(), i, Stuck::at(k, wall, at.origin, t, p.pos[i]));
                 w.stuck_list.push(i);
                 p.vel[i] = at.velocity_at(&p.pos[i]);
                 p.omega[i] = at.spin;
