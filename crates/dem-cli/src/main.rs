@@ -111,7 +111,25 @@ enum Command {
     },
 }
 
+/// Keeps glibc's mmap threshold at its starting 128 kB. By default malloc raises it to the size
+/// of each large block freed (up to 32 MB); from then on such blocks come from the heap, where a
+/// run's lists, growing from build to build, leave holes it does not give back. At N = 10^4 that
+/// was 0.14 kB a particle of the settle scene's peak resident set (21.4-21.7 MB against 22.8).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn fix_mmap_threshold() {
+    unsafe extern "C" {
+        fn mallopt(param: i32, value: i32) -> i32;
+    }
+    const M_MMAP_THRESHOLD: i32 = -3; // glibc's malloc.h
+    // SAFETY: glibc's mallopt, called before any thread starts
+    unsafe { mallopt(M_MMAP_THRESHOLD, 128 * 1024) };
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn fix_mmap_threshold() {}
+
 fn main() -> ExitCode {
+    fix_mmap_threshold();
     let cli = Cli::parse();
     match cli.command {
         Command::Check { scene, set } => match Scene::load(&scene, &set) {
