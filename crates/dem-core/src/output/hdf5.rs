@@ -80,6 +80,16 @@ impl H5mdWriter {
     /// `scene_file` names the scene the text came from (meshes are found relative to it when the
     /// file is rendered later).
     pub fn create(path: &Path, sim: &Simulation, scene_text: &str, scene_file: &str) -> Result<Self, OutputError> {
+        Self::write_fixed(path, sim, scene_text, scene_file)?;
+        // reopened, with an empty metadata cache: the one that wrote the fixed data holds it all,
+        // the scene's text among it (in a global heap of about 2.5 times its size), to the run's
+        // end (a text listing 10^4 particles: 0.13 kB a particle)
+        Self::open_append(path, sim, 0)
+    }
+
+    /// Creates the file and writes the fixed data and the empty series; every handle is closed
+    /// on return.
+    fn write_fixed(path: &Path, sim: &Simulation, scene_text: &str, scene_file: &str) -> Result<(), OutputError> {
         let err = |e: hdf5::Error| OutputError { path: path.to_path_buf(), message: e.to_string() };
         let file = options().create(path).map_err(err)?;
         let n = sim.particles.len();
@@ -113,31 +123,25 @@ impl H5mdWriter {
         all.new_dataset_builder().with_data(&p.material).create("species").map_err(err)?;
 
         let chunk_n = n.clamp(1, 1 << 16);
-        let vector_series = |name: &str, u: &str| -> Result<Series, OutputError> {
+        let vector_series = |name: &str, u: &str| -> Result<(), OutputError> {
             let g = all.create_group(name).map_err(err)?;
-            let (step, time) = time_series(&g, path)?;
+            time_series(&g, path)?;
             let value = g.new_dataset::<f64>().chunk((1, chunk_n, 3)).shape((0.., n, 3)).create("value").map_err(err)?;
-            unit(&value, u)?;
-            Ok(Series { step, time, value })
+            unit(&value, u)
         };
-        let position = vector_series("position", "m")?;
-        let velocity = vector_series("velocity", "m s-1")?;
-        let angular_velocity = vector_series("angular_velocity", "rad s-1")?;
-        let removed = {
-            let g = all.create_group("removed").map_err(err)?;
-            let (step, time) = time_series(&g, path)?;
-            let value = g.new_dataset::<i8>().chunk((1, chunk_n)).shape((0.., n)).create("value").map_err(err)?;
-            Series { step, time, value }
-        };
+        vector_series("position", "m")?;
+        vector_series("velocity", "m s-1")?;
+        vector_series("angular_velocity", "rad s-1")?;
+        let removed = all.create_group("removed").map_err(err)?;
+        time_series(&removed, path)?;
+        removed.new_dataset::<i8>().chunk((1, chunk_n)).shape((0.., n)).create("value").map_err(err)?;
 
         let obs = file.create_group("observables").map_err(err)?;
-        let mut observables = Vec::new();
         for (name, u) in OBSERVABLES {
             let g = obs.create_group(name).map_err(err)?;
-            let (step, time) = time_series(&g, path)?;
+            time_series(&g, path)?;
             let value = g.new_dataset::<f64>().chunk(256).shape(0..).create("value").map_err(err)?;
             unit(&value, u)?;
-            observables.push((name, Series { step, time, value }));
         }
 
         let params = file.create_group("parameters").map_err(err)?;
@@ -177,7 +181,7 @@ impl H5mdWriter {
         }
         params.new_attr::<VarLenUnicode>().shape(()).create("contact_model").map_err(err)?.write_scalar(&vstr(&sim.kernel_name())).map_err(err)?;
         file.flush().map_err(err)?;
-        Ok(H5mdWriter { path: path.to_path_buf(), file, n, frames: 0, position, velocity, angular_velocity, removed, observables, times: vec![] })
+        Ok(())
     }
 
     /// Appends one frame (state and observables) and flushes the file. The values of every
