@@ -100,12 +100,20 @@ struct Simulation {
     threads: Option<usize>,
 }
 
+/// The engine of a scene on `threads` threads. The scene keeps what the module reads of it later
+/// (its text, file and duration) but not its particles: the engine has its own copy.
+fn start(scene: &mut Scene, threads: Option<usize>) -> PyResult<Engine> {
+    let mut engine = Engine::new(scene);
+    if let Some(n) = threads {
+        engine.set_threads(n).map_err(PyValueError::new_err)?;
+    }
+    scene.particles = Default::default();
+    Ok(engine)
+}
+
 impl Simulation {
-    fn from_scene(scene: Scene, threads: Option<usize>) -> PyResult<Self> {
-        let mut engine = Engine::new(&scene);
-        if let Some(n) = threads {
-            engine.set_threads(n).map_err(PyValueError::new_err)?;
-        }
+    fn from_scene(mut scene: Scene, threads: Option<usize>) -> PyResult<Self> {
+        let engine = start(&mut scene, threads)?;
         Ok(Simulation { doc: toml_edit::DocumentMut::new(), engine: Some(engine), scene: Some(scene), writers: HashMap::new(), threads })
     }
 
@@ -166,12 +174,8 @@ impl Simulation {
     fn engine(&mut self) -> PyResult<&mut Engine> {
         if self.engine.is_none() {
             let text = self.doc.to_string();
-            let scene = Scene::parse(&text, PY_SCENE, &[]).map_err(|e| PyValueError::new_err(scene_message(&e)))?;
-            let mut engine = Engine::new(&scene);
-            if let Some(n) = self.threads {
-                engine.set_threads(n).map_err(PyValueError::new_err)?;
-            }
-            self.engine = Some(engine);
+            let mut scene = Scene::parse(&text, PY_SCENE, &[]).map_err(|e| PyValueError::new_err(scene_message(&e)))?;
+            self.engine = Some(start(&mut scene, self.threads)?);
             self.scene = Some(scene);
         }
         Ok(self.engine.as_mut().expect("engine"))
