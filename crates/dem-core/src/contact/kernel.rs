@@ -693,8 +693,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
         // finite values, which the arithmetic (in eights) may compute but nothing reads
         let mut b = BATCH.take().unwrap_or_else(Batch::new);
         b.len = 0;
-        let slot0 = base - nl.block_slot[c] as usize;
-        let mut sink: Sink<T, R, W> = Sink { c0, c1, slot0, h, o, t, af, at, deep: &mut deep };
+        let slot0 = nl.block_slot[c] as usize;
+        let mut sink: Sink<T, R, W> = Sink { c0, c1, base, slot0, h, o, t, af, at, deep: &mut deep };
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let (mut e, e1) = (base, nl.start[c1] as usize);
         // eight (AVX-512) or four (AVX2) entries at a time where the machine gathers in vectors
@@ -822,8 +822,9 @@ fn wall_point<'t>(
 struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
     c1: usize,
-    /// The block's first entry less its first slot: a cross entry kk (within the block) of
-    /// particle i has slot `kk + slot0 - out_shift[i]` within `o` and `t`.
+    /// The block's first entry and first slot: a cross entry kk (within the block) of particle i
+    /// has slot `base + kk - out_shift[i] - slot0` within `o` and `t`.
+    base: usize,
     slot0: usize,
     h: &'a mut [Hist<T, R, W>],
     o: &'a mut [PairOut],
@@ -888,7 +889,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
                 self.af[j - c0] -= f;
                 self.at[j - c0] += tn;
             } else {
-                let slot = kk + self.slot0 - ctx.nl.out_shift[i] as usize;
+                let slot = self.base + kk - ctx.nl.out_shift[i] as usize - self.slot0;
                 self.o[slot] = PairOut { f, tj: tn };
                 self.t[slot] = true;
             }

@@ -306,6 +306,9 @@ fn slot_index(start: &[u32], nbr: &[u32]) -> (Vec<u32>, Vec<u32>) {
         }
         let end = ((i / PAIR_BLOCK + 1) * PAIR_BLOCK).min(n) as u32;
         let row = &nbr[start[i] as usize..start[i + 1] as usize];
+        // the builds and the renumbering sort each row; a row that were not would put pairs of
+        // the block among the cross entries' slots
+        assert!(row.is_sorted(), "row {i} of the neighbour list is not sorted by partner");
         let first = start[i] + row.partition_point(|&j| j < end) as u32;
         out_shift.push(first - slots);
         slots += start[i + 1] - first;
