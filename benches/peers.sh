@@ -110,7 +110,7 @@ if [ "$what" = memory ]; then
   for code in lammps dem; do
     for t in 1 2; do
       small=$(peak "$code" "$t" 4 5 2) large=$(peak "$code" "$t" 40 25 10)
-      [ -n "$small" ] && [ -n "$large" ] || { echo "error: no peak resident set for $code on $t; is GNU time (/usr/bin/time) installed?" >&2; exit 1; }
+      [ -n "$small" ] && [ -n "$large" ] || { echo "error: no peak resident set for $code on $t thread(s) or rank(s): is GNU time (/usr/bin/time) installed, and did the run succeed (LAMMPS' logs: $work/peers/out/memory_*.log)?" >&2; exit 1; }
       echo "$code $t $small $large" | awk '{ printf "MEMORY code=%s threads=ranks=%d peak_N40=%.1fMB peak_N10000=%.1fMB per_particle=%.0fB\n", $1, $2, $3 / 1024, $4 / 1024, ($4 - $3) * 1024 / (10000 - 40) }'
     done
   done
