@@ -440,7 +440,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> Laws<N, T, R, W> {
                         } else {
                             af[i - c0] += out.f;
                             at[i - c0] += out.tp;
-                            let slot = e - nl.out_shift[i] as usize - slot0;
+                            let slot = nl.slot(i, e) - slot0;
                             o[slot] = PairOut { f: out.f, tj: out.tn };
                             t[slot] = true;
                         }
@@ -823,7 +823,7 @@ struct Sink<'a, T: Tangential, R: Rolling, W: Twisting> {
     c0: usize,
     c1: usize,
     /// The block's first entry and first slot: a cross entry kk (within the block) of particle i
-    /// has slot `base + kk - out_shift[i] - slot0` within `o` and `t`.
+    /// has slot `nl.slot(i, base + kk) - slot0` within `o` and `t`.
     base: usize,
     slot0: usize,
     h: &'a mut [Hist<T, R, W>],
@@ -889,7 +889,7 @@ impl<T: Tangential, R: Rolling, W: Twisting> Sink<'_, T, R, W> {
                 self.af[j - c0] -= f;
                 self.at[j - c0] += tn;
             } else {
-                let slot = self.base + kk - ctx.nl.out_shift[i] as usize - self.slot0;
+                let slot = ctx.nl.slot(i, self.base + kk) - self.slot0;
                 self.o[slot] = PairOut { f, tj: tn };
                 self.t[slot] = true;
             }

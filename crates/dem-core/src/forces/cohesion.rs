@@ -84,7 +84,8 @@ impl Cohesion {
     /// As the contact pass: each task owns a block of [`PAIR_BLOCK`] particles and its entries; a
     /// pair inside the block adds its force to both particles at once, a pair reaching past the
     /// block leaves a record, in its slot, that a second pass adds to its partner
-    /// (`NeighborList::cross_slot`, in entry order). The blocks do not depend on the thread count, so neither does any sum.
+    /// (`NeighborList::cross_slot`, in entry order). The blocks do not depend on the thread count,
+    /// so neither does any sum.
     pub fn add_forces(&mut self, pos: &[V3], radius: &[f64], domain: &Domain, nl: &NeighborList, force: &mut [V3]) {
         let n = pos.len();
         if nl.start.len() != n + 1 {
@@ -123,7 +124,7 @@ impl Cohesion {
                     if j < c1 {
                         f[j - c0] -= fe;
                     } else {
-                        o[e - nl.out_shift[i] as usize - slot0] = fe;
+                        o[nl.slot(i, e) - slot0] = fe;
                     }
                 }
             }

@@ -244,6 +244,12 @@ impl NeighborList {
         self.nbr.len()
     }
 
+    /// The slot of entry e of particle i, a cross entry ([`Self::out_shift`]).
+    #[inline(always)]
+    pub fn slot(&self, i: usize, e: usize) -> usize {
+        e - self.out_shift[i] as usize
+    }
+
     /// True when the list holds no pairs.
     pub fn is_empty(&self) -> bool {
         self.nbr.is_empty()
@@ -423,7 +429,7 @@ mod tests {
         assert_eq!(nl.block_slot, block_slot);
         assert_eq!(nl.cross_slot, cross_slot);
         for (e, &s) in slot_of.iter().enumerate().filter(|(_, s)| **s != u32::MAX) {
-            assert_eq!(e as u32 - nl.out_shift[nl.owner[e] as usize], s, "entry {e}");
+            assert_eq!(nl.slot(nl.owner[e] as usize, e), s as usize, "entry {e}");
         }
     }
 
