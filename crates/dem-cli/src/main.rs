@@ -283,10 +283,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
     }
     let h5 = dir.join(format!("{stem}.h5"));
     let ckpt = dir.join(format!("{stem}.ckpt"));
-    let mut sim = Simulation::new(&scene);
-    // the simulation has its own copy of the particles: the scene's would stay to the run's end
-    // (at N = 10^4 a quarter of a kilobyte a particle, with the room its vectors grew into)
-    scene.particles = Default::default();
+    let mut sim = Simulation::from_scene(&mut scene);
     let mut fresh = true;
     let mut writer = if flags.resume {
         let bytes = match std::fs::read(&ckpt) {

@@ -254,16 +254,32 @@ fn permute<T: Copy>(v: &mut [T], perm: &[u32]) {
 impl Simulation {
     /// Builds the simulation of a validated scene, choosing the contact kernel once.
     pub fn new(scene: &Scene) -> Self {
+        Self::with_particles(scene, scene.particles.clone())
+    }
+
+    /// [`Self::new`], leaving the scene without its particles: for a caller that keeps the scene
+    /// for its text, file and settings while the run goes on (its copy, with the room its vectors
+    /// grew into, was a quarter of a kilobyte a particle held to the run's end). The simulation
+    /// still copies them: running on the scene's own vectors, grown by pushes, made the particle
+    /// pass 6-7% slower (segment C, one thread, twelve runs in turn).
+    pub fn from_scene(scene: &mut Scene) -> Self {
+        let particles = std::mem::take(&mut scene.particles);
+        Self::with_particles(scene, particles.clone())
+    }
+
+    /// The simulation of `scene` with its particles `particles`.
+    fn with_particles(scene: &Scene, particles: Particles) -> Self {
         let mut kernel =
             build_kernel(scene.materials[0].normal, scene.uses_friction.then_some(scene.overflow), scene.uses_rolling, scene.uses_twisting);
         let table = PairTable::new(&scene.materials, &scene.overrides).with_walls(&scene.materials, &scene.walls);
-        let rule = Hybrid::new(scene.materials[0].normal, scene.hybrid_overlap, scene.hybrid_substeps, &table, &scene.particles);
+        let rule = Hybrid::new(scene.materials[0].normal, scene.hybrid_overlap, scene.hybrid_substeps, &table, &particles);
         if scene.integrator == Integrator::Hybrid {
             kernel.set_hybrid(rule);
         }
-        let n = scene.particles.len();
+        let n = particles.len();
+        let frozen = particles.removed.clone();
         let mut sim = Simulation {
-            particles: scene.particles.clone(),
+            particles,
             walls: scene.walls.clone(),
             domain: scene.domain.clone(),
             materials: scene.materials.clone(),
@@ -282,7 +298,7 @@ impl Simulation {
             times: StageTimes::default(),
             special_walls: scene.walls.iter().any(|w| w.mode() != WallMode::Contact) || !scene.glued.is_empty(),
             removed_at_build: usize::MAX,
-            frozen: scene.particles.removed.clone(),
+            frozen,
             stuck: vec![],
             stuck_list: vec![],
             pool: None,

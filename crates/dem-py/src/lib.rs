@@ -100,14 +100,13 @@ struct Simulation {
     threads: Option<usize>,
 }
 
-/// The engine of a scene on `threads` threads. The scene keeps what the module reads of it later
-/// (its text, file and duration) but not its particles: the engine has its own copy.
+/// The engine of a scene on `threads` threads. It takes the scene's particles; the scene keeps
+/// what the module reads of it later (its text, file and duration).
 fn start(scene: &mut Scene, threads: Option<usize>) -> PyResult<Engine> {
-    let mut engine = Engine::new(scene);
+    let mut engine = Engine::from_scene(scene);
     if let Some(n) = threads {
         engine.set_threads(n).map_err(PyValueError::new_err)?;
     }
-    scene.particles = Default::default();
     Ok(engine)
 }
 
