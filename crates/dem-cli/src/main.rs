@@ -329,6 +329,10 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
             }
         }
     };
+    // the trajectory holds the scene's text now; the checkpoints need only its digest (a scene
+    // listing 10^4 particles: 55 bytes a particle, to the run's end)
+    let digest = dem_core::checkpoint::scene_digest(&scene.source);
+    scene.source = String::new();
     let mut mcap = None;
     if scene.output.formats.contains(&Format::Mcap) {
         // an MCAP file cannot be reopened for appending: a resumed run writes its own
@@ -369,7 +373,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
         m.as_mut().map_or(Ok(()), |m| m.write_frame(sim, &o)).map_err(|e| e.to_string())
     };
     let checkpoint = |sim: &Simulation| {
-        dem_core::checkpoint::write_atomic(&ckpt, &sim.checkpoint(&scene.source))
+        dem_core::checkpoint::write_atomic(&ckpt, &sim.checkpoint_of(digest))
             .map_err(|e| format!("cannot write the checkpoint {}: {e}", ckpt.display()))
     };
     if fresh {

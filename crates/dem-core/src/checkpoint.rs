@@ -24,6 +24,11 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"DEMCKPT1";
 
+/// What a checkpoint records of its scene's text, to refuse another scene's.
+pub fn scene_digest(text: &str) -> u64 {
+    fnv1a(text.as_bytes())
+}
+
 /// FNV-1a, 64 bits.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -93,8 +98,14 @@ impl<'a> Dec<'a> {
 impl Simulation {
     /// The run's state as checkpoint bytes (see the module docs).
     pub fn checkpoint(&self, scene_text: &str) -> Vec<u8> {
+        self.checkpoint_of(scene_digest(scene_text))
+    }
+
+    /// [`Simulation::checkpoint`] for the scene text whose [`scene_digest`] is `digest`, so that
+    /// a run need not keep the text.
+    pub fn checkpoint_of(&self, digest: u64) -> Vec<u8> {
         let mut e = Enc::default();
-        e.u64(fnv1a(scene_text.as_bytes()));
+        e.u64(digest);
         e.u64(self.step_count);
         e.f64(self.time);
         e.f64(self.dt);
@@ -168,7 +179,7 @@ impl Simulation {
             return Err("the checkpoint is damaged (checksum mismatch)".into());
         }
         let mut d = Dec { b: body, at: 0 };
-        if d.u64()? != fnv1a(scene_text.as_bytes()) {
+        if d.u64()? != scene_digest(scene_text) {
             return Err("the checkpoint was written for another scene (or the scene file changed since); resume with the scene it came from".into());
         }
         let step = d.u64()?;

@@ -70,9 +70,22 @@ fn vstr(s: &str) -> VarLenUnicode {
 /// once, and above 2,730 particles no longer fits, so it goes straight to the file instead of
 /// staying in memory to the run's end (at N = 10^4, 0.15 kB a particle).
 fn options() -> hdf5::FileBuilder {
+    release_freed_blocks();
     let mut b = hdf5::File::with_options();
     b.with_fapl(|p| p.chunk_cache(521, 64 * 1024, 0.75));
     b
+}
+
+/// The library keeps the blocks it frees on its own free lists (up to 16 MB of them by default),
+/// for its next allocations: here the conversion buffers of the scene's text and of each frame,
+/// 0.2-0.5 kB a particle held to the run's end. With no room on those lists, each block goes back
+/// to the allocator when freed. Set once per process.
+fn release_freed_blocks() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // SAFETY: a plain call with integer limits, under the crate's lock on the library
+        hdf5::sync::sync(|| unsafe { hdf5_sys::h5::H5set_free_list_limits(0, 0, 0, 0, 0, 0) });
+    });
 }
 
 impl H5mdWriter {

@@ -5,6 +5,7 @@
 //! key (see [`SceneErrors`]).
 
 mod error;
+mod lists;
 mod raw;
 mod spans;
 mod validate;

@@ -1,6 +1,7 @@
 //! Raw scene -> [`Scene`]: every check collects its error and validation goes on, so one run of
 //! `dem-cli check` lists every problem.
 
+use super::lists;
 use super::raw::*;
 use super::{ContactTime, DampingVelocity, Format, Integrator, OutputConfig, Scene, SceneError, SceneErrors, Spans};
 use crate::domain::Domain;
@@ -77,7 +78,7 @@ fn from_toml_error(e: toml::de::Error, text: &str) -> SceneError {
 
 pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
     let fail = |errors: Vec<SceneError>| SceneErrors { file: file.to_string(), source: text.to_string(), errors };
-    let raw: RawScene = toml::from_str(text).map_err(|e| fail(vec![from_toml_error(e, text)]))?;
+    let raw = parse_raw(text).map_err(|e| fail(vec![from_toml_error(e, text)]))?;
     let dir = std::path::Path::new(file).parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let mut c = Ctx { spans: Spans::new(text), errors: vec![], dir };
     let scene = build(&raw, &mut c, text, file);
@@ -88,6 +89,21 @@ pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
     }
     c.errors.sort_by_key(|e| e.span().map(|s| s.start).unwrap_or(usize::MAX));
     Err(fail(c.errors))
+}
+
+/// The raw scene: its plain particle lists read by [`lists::lift`], the rest by the TOML crate.
+/// Where the two disagree, or the text is not valid, the TOML crate reads the whole text, so
+/// its messages are those of the file.
+fn parse_raw(text: &str) -> Result<RawScene, toml::de::Error> {
+    let lifted = lists::lift(text);
+    if !lifted.lists.is_empty() {
+        if let Ok(mut raw) = toml::from_str::<RawScene>(&lifted.text) {
+            if lists::put(&mut raw.particles, lifted.lists) {
+                return Ok(raw);
+            }
+        }
+    }
+    toml::from_str(text)
 }
 
 fn build(raw: &RawScene, c: &mut Ctx, text: &str, file: &str) -> Option<Scene> {
