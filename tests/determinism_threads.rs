@@ -127,7 +127,7 @@ fn state_does_not_depend_on_the_skin() {
     assert!(a == b && a == c, "the state depends on the skin");
 }
 
-/// The vector paths (AVX-512, AVX2; `DEM_SIMD` caps the level the machine has) and the scalar
+/// The vector paths (AVX-512, AVX2; `DEM_SIMD` picks one the machine has) and the scalar
 /// code give the same bits: the CLI's frames of a pile with friction alone (the gathers' vector
 /// springs) and with rolling resistance, at every level this machine runs, against `off`.
 #[test]

@@ -27,26 +27,55 @@ impl Level {
     }
 }
 
-/// The level the vector paths use here, checked once: the best the machine has, capped by the
-/// environment variable `DEM_SIMD` (`avx512`, `avx2` or `off`) if set, so the paths can be
-/// compared on one machine. Every level gives bit-identical results.
+/// The level the vector paths use here, checked once: [`preferred`] for the machine, or the
+/// one the environment variable `DEM_SIMD` (`avx512`, `avx2` or `off`) names, if the machine has
+/// it (else the best it has), so the paths can be compared on one machine. Every level gives
+/// bit-identical results.
 pub fn level() -> Level {
     static L: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
     *L.get_or_init(|| {
         let have = machine_level();
         match std::env::var("DEM_SIMD") {
-            Err(_) => have,
+            Err(_) => preferred(have),
             Ok(v) => match [Level::Off, Level::Avx2, Level::Avx512].into_iter().find(|l| l.name() == v.trim()) {
-                Some(cap) => cap.min(have),
+                Some(asked) => asked.min(have),
                 None => {
-                    eprintln!("warning: DEM_SIMD={v:?} is not one of avx512, avx2, off; using {}", have.name());
-                    have
+                    eprintln!("warning: DEM_SIMD={v:?} is not one of avx512, avx2, off; using {}", preferred(have).name());
+                    preferred(have)
                 }
             },
         }
     })
 }
 
+/// The quicker level on this machine, of those it has: AVX2 on AMD's cores with AVX-512 (Zen 4
+/// and 5), whose hardware gathers, which the AVX-512 paths use, cost more than the AVX2 paths'
+/// row loads (Zen 5, segment C of the settle scene, one thread, quickest of four runs each: the
+/// pair pass 0.527 s against 0.604 s, the particle pass 0.130 s against 0.185 s); else the best.
+fn preferred(have: Level) -> Level {
+    if have == Level::Avx512 && amd() {
+        Level::Avx2
+    } else {
+        have
+    }
+}
+
+/// The processor is AMD's (its CPUID vendor string).
+fn amd() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let r = __cpuid(0); // leaf 0: the vendor string
+        let mut vendor = [0u8; 12];
+        for (k, w) in [r.ebx, r.edx, r.ecx].into_iter().enumerate() {
+            vendor[4 * k..4 * k + 4].copy_from_slice(&w.to_le_bytes());
+        }
+        &vendor == b"AuthenticAMD"
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The best level the machine has.
 fn machine_level() -> Level {
     #[cfg(target_arch = "x86_64")]
     {
