@@ -289,7 +289,11 @@ impl Simulation {
             time: 0.0,
             step_count: 0,
             damping_velocity: scene.damping_velocity,
-            nl: NeighborList::with_range(scene.skin, scene.extra.range()),
+            nl: match scene.integrator {
+                // the hybrid's fast region reads the reverse index
+                Integrator::Hybrid => NeighborList::with_range(scene.skin, scene.extra.range()).with_reverse(),
+                _ => NeighborList::with_range(scene.skin, scene.extra.range()),
+            },
             kernel,
             vel_pred: vec![V3::zeros(); n],
             omega_pred: vec![V3::zeros(); n],

@@ -29,9 +29,13 @@ pub struct NeighborList {
     /// without walking the rows.
     pub owner: Vec<u32>,
     /// Entries in which particle j is the partner: `rev_entry[rev_start[j]..rev_start[j + 1]]`.
+    /// Kept only by a list made [`Self::with_reverse`] (the hard-sphere and hybrid integrators
+    /// read it); else empty, 4 bytes a particle and 4 an entry saved.
     pub rev_start: Vec<u32>,
     /// Entry indices, grouped by partner, in increasing order.
     pub rev_entry: Vec<u32>,
+    /// Whether the reverse index is kept.
+    reverse: bool,
     /// The entries whose partner j lies in a later pair block ([`PAIR_BLOCK`]) than their
     /// particle i, the cross entries: their slots ([`Self::out_shift`]) are
     /// `cross_slot[cross_start[j]..cross_start[j + 1]]`, in increasing order (the pair pass sums
@@ -88,6 +92,11 @@ impl NeighborList {
     /// An empty list with the given skin that also lists pairs up to `range` apart (surfaces).
     pub fn with_range(skin: f64, range: f64) -> Self {
         NeighborList { skin, range, ..Default::default() }
+    }
+
+    /// The list, keeping its reverse index (`rev_start`, `rev_entry`) from build to build.
+    pub fn with_reverse(self) -> Self {
+        NeighborList { reverse: true, ..self }
     }
 
     /// Positions at the last build (empty before the first).
@@ -161,10 +170,11 @@ impl NeighborList {
             wall_start.push(wall_ids.len() as u32);
         }
         self.wall_ref = placed.iter().map(|p| p.origin).collect();
-        (self.rev_start, self.rev_entry) = reverse_index(&nbr, n);
+        let (rev_start, rev_entry) = reverse_index(&nbr, n);
         self.owner = owner_index(&start);
         (self.out_shift, self.block_slot) = slot_index(&start, &nbr);
-        (self.cross_start, self.cross_slot) = cross_index(&start, &self.rev_start, &self.rev_entry, &self.owner, &self.out_shift);
+        (self.cross_start, self.cross_slot) = cross_index(&start, &rev_start, &rev_entry, &self.owner, &self.out_shift);
+        self.keep_reverse(rev_start, rev_entry);
         self.special = special_index(&self.cross_start);
         self.wall_owner = owner_index(&wall_start);
         self.x_ref.clear();
@@ -176,6 +186,11 @@ impl NeighborList {
             wall_start: std::mem::replace(&mut self.wall_start, wall_start),
             wall_ids: std::mem::replace(&mut self.wall_ids, wall_ids),
         }
+    }
+
+    /// Keeps a fresh reverse index if the list keeps one ([`Self::with_reverse`]).
+    fn keep_reverse(&mut self, rev_start: Vec<u32>, rev_entry: Vec<u32>) {
+        (self.rev_start, self.rev_entry) = if self.reverse { (rev_start, rev_entry) } else { (vec![], vec![]) };
     }
 
     /// Puts the list into a new numbering of the particles (`inv[old] = new`), in place: the same
@@ -217,10 +232,11 @@ impl NeighborList {
         };
         self.start = rows(&mut pairs.iter().map(|p| p.0));
         self.nbr = pairs.iter().map(|p| p.1).collect();
-        (self.rev_start, self.rev_entry) = reverse_index(&self.nbr, n);
+        let (rev_start, rev_entry) = reverse_index(&self.nbr, n);
         self.owner = owner_index(&self.start);
         (self.out_shift, self.block_slot) = slot_index(&self.start, &self.nbr);
-        (self.cross_start, self.cross_slot) = cross_index(&self.start, &self.rev_start, &self.rev_entry, &self.owner, &self.out_shift);
+        (self.cross_start, self.cross_slot) = cross_index(&self.start, &rev_start, &rev_entry, &self.owner, &self.out_shift);
+        self.keep_reverse(rev_start, rev_entry);
         self.wall_start = rows(&mut walls.iter().map(|w| w.0));
         self.wall_ids = walls.iter().map(|w| w.1).collect();
         self.wall_owner = owner_index(&self.wall_start);
