@@ -7,7 +7,7 @@
 # Needs: apt-get install -y liggghts lammps openmpi-bin; numpy.
 #   usage: benches/peers.sh [peers|engine|all]     (default all)
 #          benches/peers.sh rounds [K]             (default K = 3)
-#          benches/peers.sh memory
+#          benches/peers.sh memory [K]             (default K = 3)
 # `rounds` runs LAMMPS and the engine in turn, K times over (LAMMPS on one rank, the engine on one
 # thread, LAMMPS on two ranks, the engine on two threads), and prints each round's ratios (the
 # whole run's, and segments A/B/C's), the whole run's medians, and the ratio of each code's
@@ -16,7 +16,8 @@
 # `memory` runs the whole scene under GNU time with LAMMPS (one rank and two, their peak resident
 # sets summed over the ranks) and the engine (one thread and two), at N = 10^4 and at N = 40 (the
 # same lattice, 4 x 5 x 2), and prints each peak and the bytes per particle between the two sizes
-# (what a particle adds, without the libraries and buffers every run holds).
+# (what a particle adds, without the libraries and buffers every run holds); each peak is the
+# median of K runs.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 peers="$root/../shared/peers"
@@ -88,6 +89,7 @@ if [ "$what" = rounds ]; then
   exit 0
 fi
 if [ "$what" = memory ]; then
+  k="${2:-3}"
   rm -rf "$work/peers" && cp -r "$peers" "$work/peers"
   mkdir -p "$work/peers/out"
   # peak resident set in kB of one run: argument code (lammps|dem), ranks or threads, nx ny nz
@@ -109,7 +111,10 @@ if [ "$what" = memory ]; then
   }
   for code in lammps dem; do
     for t in 1 2; do
-      small=$(peak "$code" "$t" 4 5 2) large=$(peak "$code" "$t" 40 25 10)
+      # the median of k runs each: the resident set's file-backed part (code, libraries) moves
+      # by a few hundred kB from run to run, some 20-50 bytes a particle
+      small=$(for r in $(seq "$k"); do peak "$code" "$t" 4 5 2; done | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+      large=$(for r in $(seq "$k"); do peak "$code" "$t" 40 25 10; done | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
       [ -n "$small" ] && [ -n "$large" ] || { echo "error: no peak resident set for $code on $t thread(s) or rank(s): is GNU time (/usr/bin/time) installed, and did the run succeed (LAMMPS' logs: $work/peers/out/memory_*.log)?" >&2; exit 1; }
       echo "$code $t $small $large" | awk '{ printf "MEMORY code=%s threads=ranks=%d peak_N40=%.1fMB peak_N10000=%.1fMB per_particle=%.0fB\n", $1, $2, $3 / 1024, $4 / 1024, ($4 - $3) * 1024 / (10000 - 40) }'
     done

@@ -86,11 +86,11 @@ impl Simulation {
             o.elastic += x.binding_energy(&c);
             (o.bonds, o.broken_bonds) = x.bond_counts();
         }
-        for c in self.contacts() {
+        self.each_contact(&mut |c| {
             o.contacts += 1;
             o.elastic += c.energy;
             o.max_overlap = o.max_overlap.max(c.overlap);
-        }
+        });
         o
     }
 

@@ -1419,18 +1419,26 @@ impl Simulation {
 
     /// Every current contact, with overlap, force on p and elastic energy (none for hard spheres).
     pub fn contacts(&self) -> Vec<ContactRecord> {
+        let mut v = vec![];
+        self.each_contact(&mut |c| v.push(c));
+        v
+    }
+
+    /// [`Simulation::contacts`] handed to `f` one at a time, without a list of them (at 10^4
+    /// particles in a pile, 0.5 MB at each frame).
+    pub fn each_contact(&self, f: &mut dyn FnMut(ContactRecord)) {
         if self.hard.is_some() {
-            return vec![];
+            return;
         }
         if self.nl.start.len() != self.particles.len() + 1 {
             let mut nl = NeighborList::new(self.nl.skin);
             nl.build(&self.particles.pos, &self.particles.radius, &self.domain, &self.walls, self.time, &self.particles.removed);
-            return self.contacts_with(&nl);
+            return self.contacts_with(&nl, f);
         }
-        self.contacts_with(&self.nl)
+        self.contacts_with(&self.nl, f)
     }
 
-    fn contacts_with(&self, nl: &NeighborList) -> Vec<ContactRecord> {
+    fn contacts_with(&self, nl: &NeighborList, f: &mut dyn FnMut(ContactRecord)) {
         let p = &self.particles;
         let ctx = ForceCtx {
             inert: (std::ptr::eq(nl, &self.nl) && self.inert()).then_some(&p.removed[..]),
@@ -1452,7 +1460,7 @@ impl Simulation {
             sub: None,
             reach_fresh: false,
         };
-        self.kernel.contacts(&ctx)
+        self.kernel.each_contact(&ctx, f)
     }
 }
 

@@ -198,8 +198,9 @@ pub trait StepKernel: Send + Sync {
     fn carry_history(&mut self, nl: &NeighborList, old: &OldList);
     /// Carries contact history over a renumbering of the particles ([`NeighborList::renumber`]).
     fn renumber_history(&mut self, r: &Renumbering);
-    /// Every current contact with its force and elastic energy (no state is changed).
-    fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord>;
+    /// Every current contact with its force and elastic energy, each handed to `f` in turn (no
+    /// state is changed).
+    fn each_contact(&self, ctx: &ForceCtx, f: &mut dyn FnMut(ContactRecord));
     /// The contact forces and torques of the hybrid's sub-stepped particles `active` at a
     /// sub-step (`ctx.sub` names them and the sub-step): the pairs `entries` (owner, partner and
     /// list entry of every pair with an active member) and the active particles' walls, springs
@@ -1269,9 +1270,8 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
         }
     }
 
-    fn contacts(&self, ctx: &ForceCtx) -> Vec<ContactRecord> {
+    fn each_contact(&self, ctx: &ForceCtx, f: &mut dyn FnMut(ContactRecord)) {
         let diag = ForceCtx { dt: 0.0, ..*ctx };
-        let mut v = Vec::new();
         let n = ctx.pos.len();
         for i in 0..n {
             for e in ctx.nl.start[i] as usize..ctx.nl.start[i + 1] as usize {
@@ -1281,7 +1281,7 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                     let Some(o) = self.laws.pair(&diag, i, j, g, &mut h, true) else {
                         continue;
                     };
-                    v.push(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
+                    f(ContactRecord { i: i as u32, j: j as u32, wall: false, overlap: g.1, force: o.f, energy: o.energy });
                 }
             }
             if ctx.inert.is_some_and(|r| r[i]) {
@@ -1293,11 +1293,10 @@ impl<N: Normal, T: Tangential, R: Rolling, W: Twisting> StepKernel for Kernel<N,
                 let mut h = self.wall_hist.get(g).copied().unwrap_or_default();
                 let b = Body { x: ctx.pos[i], v: ctx.vel[i], w: ctx.omega[i], r: ctx.radius[i], m: ctx.mass[i], mat: ctx.material[i] };
                 if let Some((o, x)) = self.laws.wall(&b, ctx.table, 0.0, 0.0, w, &wall.at(ctx.t), &mut h, true, true) {
-                    v.push(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
+                    f(ContactRecord { i: i as u32, j: w as u32, wall: true, overlap: x, force: o.f, energy: o.energy });
                 }
             }
         }
-        v
     }
 
     fn describe(&self) -> String {

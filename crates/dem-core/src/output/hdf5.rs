@@ -9,7 +9,7 @@ use crate::diag::Observables;
 use crate::state::V3;
 use crate::Simulation;
 use hdf5::types::VarLenUnicode;
-use ndarray::{s, Array3};
+use ndarray::s;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
@@ -59,6 +59,14 @@ const OBSERVABLES: [(&str, &str); 11] = [
     ("bond_count", ""),
     ("broken_bond_count", ""),
 ];
+
+/// The numbers of 3-vectors, x, y, z of each in turn.
+fn flat(v: &[V3]) -> &[f64] {
+    const _: () = assert!(std::mem::size_of::<V3>() == 3 * std::mem::size_of::<f64>() && std::mem::align_of::<V3>() == std::mem::align_of::<f64>());
+    // SAFETY: a V3 (nalgebra's Vector3<f64>) is three f64 in a row, with their alignment (checked
+    // above), so a slice of n of them is one of 3 n numbers; the borrow carries over
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const f64, 3 * v.len()) }
+}
 
 fn vstr(s: &str) -> VarLenUnicode {
     VarLenUnicode::from_str(s).unwrap_or_else(|_| VarLenUnicode::from_str("").expect("empty string"))
@@ -208,9 +216,10 @@ impl H5mdWriter {
         let n = self.n;
         let p = &sim.particles;
         for (series, data) in [(&self.position, &p.pos), (&self.velocity, &p.vel), (&self.angular_velocity, &p.omega)] {
-            let arr = Array3::from_shape_fn((1, n, 3), |(_, i, c)| data[i][c]);
+            // the particles' own numbers, not a copy (0.24 MB at each frame at N = 10^4)
+            let arr = ndarray::ArrayView3::from_shape((1, n, 3), flat(&data[..n])).map_err(|e| OutputError { path: self.path.clone(), message: e.to_string() })?;
             series.value.resize((k + 1, n, 3)).map_err(err)?;
-            series.value.write_slice(&arr, s![k..k + 1, .., ..]).map_err(err)?;
+            series.value.write_slice(arr, s![k..k + 1, .., ..]).map_err(err)?;
         }
         let flags = ndarray::Array2::from_shape_fn((1, n), |(_, i)| p.removed[i] as i8);
         self.removed.value.resize((k + 1, n)).map_err(err)?;
