@@ -129,11 +129,12 @@ fn state_does_not_depend_on_the_skin() {
 
 /// The vector paths (AVX-512, AVX2; `DEM_SIMD` picks one the machine has) and the scalar
 /// code give the same bits: the CLI's frames of a pile with friction alone (the gathers' vector
-/// springs) and with rolling resistance, at every level this machine runs, against `off`.
+/// springs) and with rolling resistance, at every level this machine runs and at its default
+/// (which may mix two: AVX2 gathers with AVX-512 arithmetic on AMD), against `off`.
 #[test]
 fn cli_output_is_bit_identical_for_every_vector_level() {
     let dir = scratch("vector-levels");
-    let levels = ["off", "avx2", "avx512"];
+    let levels = ["off", "avx2", "avx512", "default"];
     for (law, text) in [
         ("friction", SCENE.replace("rolling-friction = 0.05\n", "").replace("twisting-friction = 0.05\n", "")),
         ("rolling", SCENE.replace("twisting-friction = 0.05\n", "")),
@@ -144,15 +145,17 @@ fn cli_output_is_bit_identical_for_every_vector_level() {
         let mut frames: Vec<(String, Vec<u64>)> = vec![];
         for level in levels {
             let out = dir.join(format!("{law}-{level}"));
-            let run = std::process::Command::new(dem_suite::cli_path())
-                .args(["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"])
-                .env("DEM_SIMD", level)
-                .output()
-                .expect("run dem-cli");
+            let mut cmd = std::process::Command::new(dem_suite::cli_path());
+            cmd.args(["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"]).env_remove("DEM_SIMD");
+            if level != "default" {
+                cmd.env("DEM_SIMD", level);
+            }
+            let run = cmd.output().expect("run dem-cli");
             let (stdout, stderr) = (String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
             assert!(run.status.success(), "dem-cli failed at DEM_SIMD={level}: {stderr}");
-            // the summary names the level used: the one asked for, or the best the machine has
-            let used = ["off", "avx2", "avx512"].into_iter().find(|l| stdout.contains(&format!("vectors {l};"))).expect("summary names the vectors");
+            // the summary names the levels used: the one asked for, or the best the machine has
+            // (`vectors avx2;`), or by default perhaps two (`vectors avx2 (arithmetic avx512);`)
+            let used = stdout.split("vectors ").nth(1).and_then(|r| r.split(';').next()).expect("summary names the vectors");
             if frames.iter().any(|(u, _)| u == used) {
                 continue; // capped to a level already run
             }

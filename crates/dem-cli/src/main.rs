@@ -480,7 +480,7 @@ fn run_on_pool(path: &Path, out: Option<PathBuf>, set: &[String], flags: &RunFla
             stepping.as_secs_f64(),
             stepping.as_secs_f64() * 1e6 / ps,
             rayon::current_num_threads(),
-            dem_core::simd::level().name(),
+            dem_core::simd::describe(),
             writer.frames(),
             h5.display()
         );

@@ -27,31 +27,55 @@ impl Level {
     }
 }
 
-/// The level the vector paths use here, checked once: [`preferred`] for the machine, or the
-/// one the environment variable `DEM_SIMD` (`avx512`, `avx2` or `off`) names, if the machine has
-/// it (else the best it has), so the paths can be compared on one machine. Every level gives
-/// bit-identical results.
+/// The level the vector paths that move data use here (the gathers of the pair pass, the
+/// kicks), checked once: [`preferred`] for the machine, or the one the environment variable
+/// `DEM_SIMD` (`avx512`, `avx2` or `off`) names, if the machine has it (else the best it has),
+/// so the paths can be compared on one machine. Every level gives bit-identical results.
 pub fn level() -> Level {
     static L: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
-    *L.get_or_init(|| {
-        let have = machine_level();
-        match std::env::var("DEM_SIMD") {
-            Err(_) => preferred(have),
-            Ok(v) => match [Level::Off, Level::Avx2, Level::Avx512].into_iter().find(|l| l.name() == v.trim()) {
-                Some(asked) => asked.min(have),
-                None => {
-                    eprintln!("warning: DEM_SIMD={v:?} is not one of avx512, avx2, off; using {}", preferred(have).name());
-                    preferred(have)
-                }
-            },
-        }
-    })
+    *L.get_or_init(|| asked().unwrap_or_else(|| preferred(machine_level())))
 }
 
-/// The quicker level on this machine, of those it has: AVX2 on AMD's cores with AVX-512 (Zen 4
-/// and 5), whose hardware gathers, which the AVX-512 paths use, cost more than the AVX2 paths'
-/// row loads (Zen 5, segment C of the settle scene, one thread, quickest of four runs each: the
-/// pair pass 0.527 s against 0.604 s, the particle pass 0.130 s against 0.185 s); else the best.
+/// The level the contact arithmetic is compiled for (the lanes of a batch, gathered already):
+/// the best the machine has, or the one `DEM_SIMD` names. It gives the same bits at every level
+/// (no fused multiply-adds are formed). On AMD's Zen 5 AVX-512 arithmetic behind the AVX2
+/// gathers ran the pair pass in 0.86 of the time of AVX2 throughout (segment C of the settle
+/// scene, one thread, four runs each in turn: 0.304-0.323 s against 0.354-0.366 s).
+pub fn arithmetic_level() -> Level {
+    static L: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
+    *L.get_or_init(|| asked().unwrap_or_else(machine_level))
+}
+
+/// The levels in use, as the CLI's summary names them: `avx2`, or `avx2 (arithmetic avx512)`
+/// where the two differ.
+pub fn describe() -> String {
+    let (data, arith) = (level(), arithmetic_level());
+    if data == arith {
+        data.name().to_string()
+    } else {
+        format!("{} (arithmetic {})", data.name(), arith.name())
+    }
+}
+
+/// The level `DEM_SIMD` names, as far as the machine has it; `None` if it is not set.
+fn asked() -> Option<Level> {
+    let have = machine_level();
+    let v = std::env::var("DEM_SIMD").ok()?;
+    match [Level::Off, Level::Avx2, Level::Avx512].into_iter().find(|l| l.name() == v.trim()) {
+        Some(asked) => Some(asked.min(have)),
+        None => {
+            static WARNED: std::sync::Once = std::sync::Once::new();
+            WARNED.call_once(|| eprintln!("warning: DEM_SIMD={v:?} is not one of avx512, avx2, off; using the machine's best"));
+            None
+        }
+    }
+}
+
+/// The quicker level for moving data on this machine, of those it has: AVX2 on AMD's cores with
+/// AVX-512 (Zen 4 and 5), whose hardware gathers, which the AVX-512 paths use, cost more than
+/// the AVX2 paths' row loads (Zen 5, segment C of the settle scene, one thread, quickest of four
+/// runs each: the pair pass 0.527 s against 0.604 s, the particle pass 0.130 s against 0.185 s);
+/// else the best.
 fn preferred(have: Level) -> Level {
     if have == Level::Avx512 && amd() {
         Level::Avx2

@@ -127,7 +127,7 @@ impl Batch {
     }
 }
 
-/// The vector width of the contact arithmetic ([`crate::simd::level`]).
+/// The vector width of the contact arithmetic ([`crate::simd::arithmetic_level`]).
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Width {
     Base,
@@ -138,7 +138,7 @@ enum Width {
 }
 
 fn width() -> Width {
-    match crate::simd::level() {
+    match crate::simd::arithmetic_level() {
         #[cfg(target_arch = "x86_64")]
         crate::simd::Level::Avx512 => Width::Avx512,
         #[cfg(target_arch = "x86_64")]
