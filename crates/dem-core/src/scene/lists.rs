@@ -55,8 +55,9 @@ pub(super) struct Lifted {
     pub lists: Vec<List>,
 }
 
-/// Reads every plainly written particle list of `text` (see the module's comment).
-pub(super) fn lift(text: &str) -> Lifted {
+/// Reads every plainly written particle list of `text` (see the module's comment); `None` if it
+/// has none.
+pub(super) fn lift(text: &str) -> Option<Lifted> {
     let b = text.as_bytes();
     let mut lists = vec![];
     let mut blanks: Vec<(usize, usize)> = vec![];
@@ -96,6 +97,9 @@ pub(super) fn lift(text: &str) -> Lifted {
         }
         i = value_end(b, v);
     }
+    if lists.is_empty() {
+        return None;
+    }
     let mut out = text.as_bytes().to_vec();
     for (s, e) in blanks {
         for c in &mut out[s..e] {
@@ -106,32 +110,31 @@ pub(super) fn lift(text: &str) -> Lifted {
     }
     // only ASCII bytes of the lists were replaced, by ASCII spaces
     let text = String::from_utf8(out).unwrap_or_else(|_| text.to_string());
-    Lifted { text, lists }
+    Some(Lifted { text, lists })
 }
 
 /// Puts the lists into the tables the TOML crate read from the blanked text. False if a list's
 /// key is not there as an empty list (the text was not what [`lift`] took it for).
 pub(super) fn put(particles: &mut [RawParticles], lists: Vec<List>) -> bool {
-    for l in lists {
+    let triples = |v: &[f64]| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    lists.into_iter().all(|l| {
         let Some(p) = particles.get_mut(l.table) else { return false };
-        let triples = |v: &[f64]| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>();
-        let slot_empty = match l.key {
-            Key::Positions => p.positions.as_ref().is_some_and(|v| v.is_empty()),
-            Key::Velocities => p.velocities.as_ref().is_some_and(|v| v.is_empty()),
-            Key::AngularVelocities => p.angular_velocities.as_ref().is_some_and(|v| v.is_empty()),
-            Key::Radii => p.radii.as_ref().is_some_and(|v| v.is_empty()),
-        };
-        if !slot_empty {
-            return false;
-        }
         match l.key {
-            Key::Positions => p.positions = Some(triples(&l.values)),
-            Key::Velocities => p.velocities = Some(triples(&l.values)),
-            Key::AngularVelocities => p.angular_velocities = Some(triples(&l.values)),
-            Key::Radii => p.radii = Some(l.values),
+            Key::Positions => fill(&mut p.positions, triples(&l.values)),
+            Key::Velocities => fill(&mut p.velocities, triples(&l.values)),
+            Key::AngularVelocities => fill(&mut p.angular_velocities, triples(&l.values)),
+            Key::Radii => fill(&mut p.radii, l.values),
         }
+    })
+}
+
+/// Puts `values` in `slot` if the TOML crate left it an empty list; else false.
+fn fill<T>(slot: &mut Option<Vec<T>>, values: Vec<T>) -> bool {
+    let empty = slot.as_ref().is_some_and(|v| v.is_empty());
+    if empty {
+        *slot = Some(values);
     }
-    true
+    empty
 }
 
 /// Past spaces and tabs, comments and (if `newlines`) line ends.
@@ -321,7 +324,7 @@ mod tests {
         let body = "[[particles]]\nmaterial = \"a\" # x\npositions = [\n  [1.0e-3, -2, 0.5], # a comment\n  [+3E+2, -0, 0],\n]\n\
                     radii = [1e-3, 2]\nvelocities=[[0,0,1]]\n[[particles]]\nmaterial = \"b\"\nangular-velocities = [ ]\n";
         let text = format!("{HEAD}{body}");
-        let l = lift(&text);
+        let l = lift(&text).expect("the lists are read");
         assert_eq!(l.text.len(), text.len());
         assert_eq!(l.text.lines().count(), text.lines().count());
         assert_eq!(l.lists.len(), 4);
@@ -352,9 +355,8 @@ mod tests {
             "[1.0, 2.0]",
         ] {
             let text = format!("{HEAD}[[particles]]\nmaterial = \"a\"\npositions = {list}\n");
-            let l = lift(&text);
-            assert!(l.lists.is_empty(), "{list}");
-            assert_eq!(l.text, text);
+            // nothing read, so the TOML crate reads the text as it is
+            assert!(lift(&text).is_none(), "{list}");
         }
     }
 
@@ -364,7 +366,7 @@ mod tests {
             "{HEAD}name = \"\"\"\n[[particles]]\npositions = [[1, 2, 3]]\n\"\"\"\n[[insert]]\npositions = [[1, 2, 3]]\n\
              [[particles]]\nnote = ['positions = [[1, 2, 3]]', \"x\"]\nradii = [1.0]\n"
         );
-        let l = lift(&text);
+        let l = lift(&text).expect("the radii are read");
         assert_eq!(l.lists.len(), 1);
         assert_eq!((l.lists[0].table, l.lists[0].key), (0, Key::Radii));
     }

@@ -95,8 +95,7 @@ pub(super) fn validate(text: &str, file: &str) -> Result<Scene, SceneErrors> {
 /// Where the two disagree, or the text is not valid, the TOML crate reads the whole text, so
 /// its messages are those of the file.
 fn parse_raw(text: &str) -> Result<RawScene, toml::de::Error> {
-    let lifted = lists::lift(text);
-    if !lifted.lists.is_empty() {
+    if let Some(lifted) = lists::lift(text) {
         if let Ok(mut raw) = toml::from_str::<RawScene>(&lifted.text) {
             if lists::put(&mut raw.particles, lifted.lists) {
                 return Ok(raw);
