@@ -109,12 +109,15 @@ if [ "$what" = memory ]; then
         awk '$1 == "PEAK_KB" { print $2 }'
     fi
   }
+  # the median of k runs' peaks (same arguments as peak)
+  median_peak() {
+    for r in $(seq "$k"); do peak "$@"; done | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'
+  }
   for code in lammps dem; do
     for t in 1 2; do
       # the median of k runs each: the resident set's file-backed part (code, libraries) moves
       # by a few hundred kB from run to run, some 20-50 bytes a particle
-      small=$(for r in $(seq "$k"); do peak "$code" "$t" 4 5 2; done | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
-      large=$(for r in $(seq "$k"); do peak "$code" "$t" 40 25 10; done | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+      small=$(median_peak "$code" "$t" 4 5 2) large=$(median_peak "$code" "$t" 40 25 10)
       [ -n "$small" ] && [ -n "$large" ] || { echo "error: no peak resident set for $code on $t thread(s) or rank(s): is GNU time (/usr/bin/time) installed, and did the run succeed (LAMMPS' logs: $work/peers/out/memory_*.log)?" >&2; exit 1; }
       echo "$code $t $small $large" | awk '{ printf "MEMORY code=%s threads=ranks=%d peak_N40=%.1fMB peak_N10000=%.1fMB per_particle=%.0fB\n", $1, $2, $3 / 1024, $4 / 1024, ($4 - $3) * 1024 / (10000 - 40) }'
     done

@@ -289,11 +289,8 @@ impl Simulation {
             time: 0.0,
             step_count: 0,
             damping_velocity: scene.damping_velocity,
-            nl: match scene.integrator {
-                // the hybrid's fast region reads the reverse index
-                Integrator::Hybrid => NeighborList::with_range(scene.skin, scene.extra.range()).with_reverse(),
-                _ => NeighborList::with_range(scene.skin, scene.extra.range()),
-            },
+            // the hybrid's fast region reads the reverse index
+            nl: NeighborList::with_range(scene.skin, scene.extra.range()).with_reverse(scene.integrator == Integrator::Hybrid),
             kernel,
             vel_pred: vec![V3::zeros(); n],
             omega_pred: vec![V3::zeros(); n],

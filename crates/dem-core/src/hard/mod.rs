@@ -322,7 +322,7 @@ impl HardState {
         HardState {
             cfg,
             counts: HardCounts::default(),
-            nl: NeighborList::new(skin).with_reverse(),
+            nl: NeighborList::new(skin).with_reverse(true),
             owner: vec![],
             t_loc: vec![0.0; n],
             count: vec![0; n],

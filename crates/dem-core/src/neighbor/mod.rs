@@ -94,9 +94,10 @@ impl NeighborList {
         NeighborList { skin, range, ..Default::default() }
     }
 
-    /// The list, keeping its reverse index (`rev_start`, `rev_entry`) from build to build.
-    pub fn with_reverse(self) -> Self {
-        NeighborList { reverse: true, ..self }
+    /// The list, keeping its reverse index (`rev_start`, `rev_entry`) from build to build if
+    /// `keep`.
+    pub fn with_reverse(self, keep: bool) -> Self {
+        NeighborList { reverse: keep, ..self }
     }
 
     /// Positions at the last build (empty before the first).
